@@ -1,0 +1,37 @@
+"""Airframe files: the physical truth both processes read, plus controller choice and gains.
+
+`load_airframe(name_or_path)` returns a validated, immutable `Airframe`; a wrong file raises
+`AirframeError` naming the key and the reason.
+"""
+
+from airframes.schema import (
+    Airframe,
+    AirframeError,
+    AutopilotConfig,
+    MotorSpec,
+    OutputChannel,
+    RotorSpec,
+    ServoSpec,
+    SimulationConfig,
+    TiltJoint,
+    VehicleSpec,
+    airframe_path,
+    available_airframes,
+    load_airframe,
+)
+
+__all__ = [
+    "Airframe",
+    "AirframeError",
+    "AutopilotConfig",
+    "MotorSpec",
+    "OutputChannel",
+    "RotorSpec",
+    "ServoSpec",
+    "SimulationConfig",
+    "TiltJoint",
+    "VehicleSpec",
+    "airframe_path",
+    "available_airframes",
+    "load_airframe",
+]
