@@ -34,19 +34,19 @@ rotors:
       - {name: alpha, axis_frd: [0.0, -1.0, 0.0]}      # tilts thrust outward along the arm
       - {name: beta, axis_frd: [1.0, 0.0, 0.0]}        # tilts thrust sideways (tangential)
   - name: arm2
-    position_frd_m: [-0.2065, 0.35766968, 0.0]
+    position_frd_m: [-0.2065, 0.3576684918, 0.0]
     thrust_axis_frd: [0.0, 0.0, -1.0]
     propellers: [1, -1]
     tilt_joints:
-      - {name: alpha, axis_frd: [0.8660254, 0.5, 0.0]}
-      - {name: beta, axis_frd: [-0.5, 0.8660254, 0.0]}
+      - {name: alpha, axis_frd: [0.8660254038, 0.5, 0.0]}
+      - {name: beta, axis_frd: [-0.5, 0.8660254038, 0.0]}
   - name: arm3
-    position_frd_m: [-0.2065, -0.35766968, 0.0]
+    position_frd_m: [-0.2065, -0.3576684918, 0.0]
     thrust_axis_frd: [0.0, 0.0, -1.0]
     propellers: [1, -1]
     tilt_joints:
-      - {name: alpha, axis_frd: [-0.8660254, 0.5, 0.0]}
-      - {name: beta, axis_frd: [-0.5, -0.8660254, 0.0]}
+      - {name: alpha, axis_frd: [-0.8660254038, 0.5, 0.0]}
+      - {name: beta, axis_frd: [-0.5, -0.8660254038, 0.0]}
 
 # HIL_ACTUATOR_CONTROLS channel map. Motors: 0..1 = speed / max_speed. Servos: -1..1 = angle / max_rad.
 outputs:

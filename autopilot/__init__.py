@@ -1,0 +1,1 @@
+"""tri-autopilot: estimation -> guidance -> controller -> body wrench U -> allocator -> outputs."""

@@ -1,0 +1,1 @@
+"""Control allocation: body wrench U -> actuator setpoints."""

@@ -1,0 +1,169 @@
+"""Allocation by reversible mapping + weighted pseudo-inverse (paper 000, eqs. 24-31).
+
+1. C0 = W^-1 B^T (B W^-1 B^T)^-1 U        (eq. 30 with c = 0; B = K/2, ERRATA)
+2. If every arm's c = (c_alpha, c_beta, c_0) lies in its feasible set
+   S_i = { |c| <= F_max, c_0 >= 0 }  (F in [0, F_max], alpha, beta in [-90, 90] deg),
+   tau = Theta^-1(C0): exact, U achieved.
+3. Otherwise search the 3-dimensional null space of B (C = C0 + N z keeps B C = U exactly)
+   by alternating projections onto a slightly shrunk S (so a strictly feasible point is
+   reached in finitely many steps when U is feasible with some margin) — this is the
+   "redistribution" the paper leaves to future work.
+4. If no feasible point was found, project onto S itself and report the wrench achieved.
+Tilts keep their last value when an arm's thrust is below ``low_thrust_N`` (the angles of a
+zero vector are undefined). Never returns NaN: non-finite requests yield zero wrench.
+All per-step math is plain floats; numpy is used only at construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from airframes import Airframe
+from autopilot.allocation.effectiveness import effectiveness_matrix, theta_inverse
+from autopilot.registry import ALLOCATORS
+from autopilot.types import ZERO_WRENCH, ActuatorSetpoint, AllocationResult, Wrench
+
+SHRINK = 0.995  # feasible-set margin used while searching the null space
+C0_MARGIN_N = 0.02  # keep c_0 this far above 0 while searching
+SAT_TOL = 1e-6
+
+
+@ALLOCATORS.register("reversible_mapping_wpinv")
+class ReversibleMappingAllocator:
+    def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
+        n_arms = len(airframe.rotors)
+        self.n_arms = n_arms
+        self.f_max = airframe.max_pair_thrust_N
+        self.tilt_min = airframe.servo.min_rad
+        self.tilt_max = airframe.servo.max_rad
+        weights = config.get("weights", [1.0] * 3 * n_arms)
+        if not isinstance(weights, list | tuple) or len(weights) != 3 * n_arms:
+            raise ValueError(f"autopilot.allocator.weights: expected {3 * n_arms} numbers")
+        w = np.array([float(x) for x in weights])
+        if not np.all(w > 0):
+            raise ValueError("autopilot.allocator.weights: every weight must be > 0")
+        self.low_thrust = float(config.get("low_thrust_N", 0.05))  # type: ignore[arg-type]
+        self.max_iterations = int(config.get("max_iterations", 40))  # type: ignore[call-overload]
+        b = effectiveness_matrix(airframe)
+        winv = np.diag(1.0 / w)
+        pinv = winv @ b.T @ np.linalg.inv(b @ winv @ b.T)
+        _, _, vt = np.linalg.svd(b)
+        null = vt[6:].T  # orthonormal basis of ker B, (3n x 3n-6)
+        self.B = b
+        self.pinv = pinv
+        self._b_rows = [tuple(float(x) for x in row) for row in b]
+        self._pinv_rows = [tuple(float(x) for x in row) for row in pinv]
+        self._null_rows = [tuple(float(x) for x in row) for row in null]  # 3n rows of (3n-6)
+        self._null_cols = [tuple(float(x) for x in col) for col in null.T]
+        self._last_tilts: list[tuple[float, float]] = [(0.0, 0.0)] * n_arms
+        # output channel bookkeeping for the saturation mask
+        self._motor_bit = [0] * n_arms
+        self._tilt_bits = [[0, 0] for _ in range(n_arms)]
+        for o in airframe.outputs:
+            if o.kind == "motor":
+                self._motor_bit[o.rotor] = 1 << o.channel
+            else:
+                j = [jt.name for jt in airframe.rotors[o.rotor].tilt_joints].index(o.kind)
+                self._tilt_bits[o.rotor][j] = 1 << o.channel
+
+    def reset(self) -> None:
+        self._last_tilts = [(0.0, 0.0)] * self.n_arms
+
+    # --- pieces ------------------------------------------------------------------------
+
+    @staticmethod
+    def _project_arm(
+        ca: float, cb: float, c0: float, radius: float, c0_min: float
+    ) -> tuple[float, float, float]:
+        """Euclidean projection onto the half ball { |c| <= radius, c_0 >= c0_min }."""
+        if c0 >= c0_min:
+            n2 = ca * ca + cb * cb + c0 * c0
+            if n2 <= radius * radius:
+                return ca, cb, c0
+            k = radius / math.sqrt(n2)
+            if c0 * k >= c0_min:  # the nearest point of the sphere lies on the cap
+                return ca * k, cb * k, c0 * k
+        # otherwise the nearest point lies on the flat face c_0 = c0_min (its rim included)
+        h_max = math.sqrt(max(radius * radius - c0_min * c0_min, 0.0))
+        hn = math.hypot(ca, cb)
+        if hn > h_max:
+            s = h_max / hn
+            ca, cb = ca * s, cb * s
+        return ca, cb, c0_min
+
+    def _feasible(self, c: list[float], radius: float, c0_min: float) -> bool:
+        r2 = radius * radius
+        for i in range(self.n_arms):
+            ca, cb, c0 = c[3 * i], c[3 * i + 1], c[3 * i + 2]
+            if c0 < c0_min or ca * ca + cb * cb + c0 * c0 > r2:
+                return False
+        return True
+
+    def _null_space_search(self, c0v: list[float]) -> tuple[list[float], int, bool]:
+        radius = self.f_max * SHRINK
+        nr = self._null_rows
+        ncols = self._null_cols
+        k = len(ncols)
+        z = [0.0] * k
+        c = c0v
+        for it in range(1, self.max_iterations + 1):
+            p = []
+            for i in range(self.n_arms):
+                p.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], radius, C0_MARGIN_N))
+            diff = [pi - ci for pi, ci in zip(p, c0v, strict=True)]
+            z = [sum(col[j] * diff[j] for j in range(len(diff))) for col in ncols]
+            c = [c0v[j] + sum(nr[j][m] * z[m] for m in range(k)) for j in range(len(c0v))]
+            if self._feasible(c, self.f_max, 0.0):
+                return c, it, True
+        return c, self.max_iterations, False
+
+    # --- contract ------------------------------------------------------------------------
+
+    def allocate(self, wrench: Wrench, state: object = None) -> AllocationResult:
+        u = tuple(wrench)
+        if not all(math.isfinite(x) for x in u):
+            u = tuple(ZERO_WRENCH)
+            wrench = ZERO_WRENCH
+        c = [sum(row[j] * u[j] for j in range(6)) for row in self._pinv_rows]
+        iterations = 0
+        exact = True
+        if not self._feasible(c, self.f_max, 0.0):
+            c, iterations, exact = self._null_space_search(c)
+            if not exact:
+                projected = []
+                for i in range(self.n_arms):
+                    projected.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], self.f_max, 0.0))
+                c = projected
+
+        thrust = []
+        tilts = []
+        sat = 0
+        for i in range(self.n_arms):
+            f, alpha, beta = theta_inverse(c[3 * i], c[3 * i + 1], c[3 * i + 2])
+            if f < self.low_thrust:
+                alpha, beta = self._last_tilts[i]
+            f = min(f, self.f_max)
+            alpha = min(max(alpha, self.tilt_min), self.tilt_max)
+            beta = min(max(beta, self.tilt_min), self.tilt_max)
+            self._last_tilts[i] = (alpha, beta)
+            thrust.append(f)
+            tilts.append((alpha, beta))
+            if f >= self.f_max * (1 - SAT_TOL) or f <= 0.0:
+                sat |= self._motor_bit[i]
+            if alpha <= self.tilt_min + SAT_TOL or alpha >= self.tilt_max - SAT_TOL:
+                sat |= self._tilt_bits[i][0]
+            if beta <= self.tilt_min + SAT_TOL or beta >= self.tilt_max - SAT_TOL:
+                sat |= self._tilt_bits[i][1]
+
+        achieved_c = []
+        for f, (alpha, beta) in zip(thrust, tilts, strict=True):
+            cb_ = math.cos(beta)
+            achieved_c += [f * math.sin(alpha) * cb_, f * math.sin(beta), f * math.cos(alpha) * cb_]
+        ach = [sum(row[j] * achieved_c[j] for j in range(len(achieved_c))) for row in self._b_rows]
+        achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
+        feasible = exact and max(abs(a - b) for a, b in zip(ach, u, strict=True)) < 1e-6
+        return AllocationResult(
+            ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, feasible, iterations
+        )

@@ -1,0 +1,210 @@
+"""The autopilot: one fixed-rate tick that runs the whole pipeline.
+
+    GCS messages (drained at the tick) -> commander / navigator goals
+    sim messages -> estimator -> state
+    navigator -> trajectory setpoint -> controller (+ NDOB estimate) -> wrench U
+    -> allocator -> actuator setpoint -> output map -> 16 channels -> HIL_ACTUATOR_CONTROLS
+
+The same tick runs in lockstep (driven by HIL_SENSOR) and on the wall clock (driven by a timer).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import autopilot.stages  # noqa: F401  (fills the registries)
+from airframes import Airframe
+from autopilot.commander import Commander
+from autopilot.control.base import NO_DISTURBANCE, Disturbance
+from autopilot.gcs.handlers import HANDLERS
+from autopilot.gcs.link import COMPID, SYSID, GcsLink
+from autopilot.gcs.telemetry import TelemetryScheduler
+from autopilot.guidance.goals import AttitudeGoal, PositionGoal
+from autopilot.guidance.navigator import Navigator
+from autopilot.modes import FlightMode
+from autopilot.output_map import DISARMED_CHANNELS, OutputMap
+from autopilot.registry import ALLOCATORS, CONTROLLERS, ESTIMATORS, OBSERVERS
+from autopilot.types import ZERO_WRENCH, AllocationResult, TrajectorySetpoint, VehicleState, Wrench
+from mavlink_dialect import mavlink as ml
+
+DEFAULT_HOME = (47.397742, 8.545594, 0.0)  # lat, lon (deg), alt (m AMSL): PX4 SITL's, at sea level
+
+
+class Autopilot:
+    sysid = SYSID
+    compid = COMPID
+
+    def __init__(self, airframe: Airframe, gcs: GcsLink, seed: int = 0,
+                 home: tuple[float, float, float] = DEFAULT_HOME, observer_enabled: bool | None = None) -> None:
+        cfg = airframe.autopilot
+        self.airframe = airframe
+        self.gcs = gcs
+        self.home = home
+        self.loop_rate_hz = cfg.loop_rate_hz
+        self.dt = 1.0 / cfg.loop_rate_hz
+        self.estimator = ESTIMATORS.create(cfg.estimator["name"], airframe, cfg.estimator, seed=seed,
+                                           home_lat_lon=home[:2])
+        self.controller = CONTROLLERS.create(cfg.controller["name"], airframe, cfg.controller)
+        obs_cfg = dict(cfg.observer)
+        if observer_enabled is not None:
+            obs_cfg["enabled"] = observer_enabled
+        self.observer = OBSERVERS.create(cfg.observer["name"], airframe, obs_cfg)
+        self.allocator = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
+        self.output = OutputMap(airframe)
+        self.channel_kinds = {o.channel: o.kind for o in airframe.outputs}
+        self.navigator = Navigator(cfg.guidance)
+        self.commander = Commander(self.navigator, cfg.guidance, cfg.failsafe,
+                                   airframe.vehicle.gear_height_m, self._notify)
+        self.telemetry = TelemetryScheduler()
+        self.counters: Counter[str] = Counter()
+        self.last_reject_notice_t = -1e9
+        self.sim_outbox: list[Any] = []
+
+        self.time_usec = 0
+        self.t = 0.0
+        self.state: VehicleState = self.estimator.estimate(0.0)
+        self.trajectory: TrajectorySetpoint | None = None
+        self.disturbance: Disturbance = NO_DISTURBANCE
+        self.last_allocation: AllocationResult | None = None
+        self.applied: Wrench = ZERO_WRENCH
+        self.controls: list[float] = list(DISARMED_CHANNELS)
+        self.actuator_feedback: Any = None
+        self.load_permille = 0.0
+        self._pending_position: PositionGoal | None = None
+        self._pending_attitude: AttitudeGoal | None = None
+
+    # --- properties the telemetry reads ----------------------------------------------------
+
+    @property
+    def time_boot_ms(self) -> int:
+        return (self.time_usec // 1000) & 0xFFFFFFFF
+
+    @property
+    def estimator_valid(self) -> bool:
+        return bool(self.estimator.valid)
+
+    def landed_state(self) -> int:
+        st = self.commander.status
+        if not st.flying:
+            return ml.MAV_LANDED_STATE_ON_GROUND
+        if st.mode == FlightMode.AUTO_TAKEOFF:
+            return ml.MAV_LANDED_STATE_TAKEOFF
+        if st.mode == FlightMode.AUTO_LAND:
+            return ml.MAV_LANDED_STATE_LANDING
+        return ml.MAV_LANDED_STATE_IN_AIR
+
+    def _notify(self, severity: int, text: str) -> None:
+        self.gcs.statustext(severity, text)
+
+    # --- offboard goals --------------------------------------------------------------------
+
+    def offboard_position_goal(self, goal: PositionGoal) -> None:
+        self.commander.last_setpoint_t = self.t
+        self._pending_position = goal
+        if self.commander.status.mode == FlightMode.OFFBOARD:
+            self.navigator.set_position_goal(goal)
+
+    def offboard_attitude_goal(self, goal: AttitudeGoal) -> None:
+        self.commander.last_setpoint_t = self.t
+        self._pending_attitude = goal
+        if self.commander.status.mode == FlightMode.OFFBOARD:
+            self.navigator.set_attitude_goal(goal)
+
+    def forward_to_sim(self, msg: Any) -> None:
+        self.sim_outbox.append(msg)
+
+    # --- sim link input --------------------------------------------------------------------
+
+    def on_sim_message(self, msg: Any) -> bool:
+        """Feed one simulator message; True when it is the tick (HIL_SENSOR)."""
+        kind = msg.get_type()
+        if kind == "HIL_SENSOR":
+            return True
+        if kind == "HIL_STATE_QUATERNION":
+            self.estimator.on_hil_state_quaternion(msg)
+        elif kind == "TRI_LOCAL_TRUTH":
+            self.estimator.on_local_truth(msg)
+        elif kind == "TRI_ACTUATOR_STATE":
+            self.actuator_feedback = msg
+        elif kind == "TRI_SIM_STATUS":
+            self.gcs.send(msg)  # relay the simulator's fault status to ground stations
+        return False
+
+    # --- the tick --------------------------------------------------------------------------
+
+    def handle_gcs(self) -> None:
+        for msg in self.gcs.receive():
+            handler = HANDLERS.get(msg.get_type())
+            if handler is None:
+                continue
+            try:
+                handler(self, msg)
+            except Exception as e:  # the loop never dies of input
+                self.counters["handler_errors"] += 1
+                self.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"{msg.get_type()} dropped: {type(e).__name__}")
+
+    def tick(self, time_usec: int) -> list[float]:
+        prev_t = self.t
+        self.time_usec = time_usec
+        self.t = time_usec * 1e-6
+        self.gcs.clock_us = time_usec
+        dt = self.t - prev_t if self.t > prev_t else self.dt
+        dt = min(dt, 0.1)
+
+        self.state = self.estimator.estimate(self.t)
+        self.commander.state = self.state
+        mode_before = self.commander.status.mode
+        self.handle_gcs()
+        if self.commander.status.mode == FlightMode.OFFBOARD and mode_before != FlightMode.OFFBOARD:
+            self._enter_offboard()
+        self.commander.update(self.t, self.state)
+
+        st = self.commander.status
+        if st.armed and st.flying:
+            self.trajectory = self.navigator.step(dt)
+            if self.commander.observer_active(self.state):
+                self.disturbance = self.observer.update(self.t, self.state, self.applied)
+            else:
+                self.observer.reset(self.state)
+                self.disturbance = NO_DISTURBANCE
+            wrench = self.controller.update(self.t, self.state, self.trajectory, self.disturbance)
+            alloc = self.allocator.allocate(wrench, self.state)
+            self.last_allocation = alloc
+            self.applied = alloc.achieved
+            self.controls = self.output.channels(alloc.setpoint)
+        else:
+            # disarmed, or armed on the ground waiting for a take-off: motors stopped, tilts home
+            self.trajectory = None
+            self.observer.reset(self.state)
+            self.disturbance = NO_DISTURBANCE
+            self.applied = ZERO_WRENCH
+            self.allocator.reset()
+            self.last_allocation = None
+            self.controls = list(DISARMED_CHANNELS)
+            for ch, kind in self.channel_kinds.items():
+                if kind != "motor":
+                    self.controls[ch] = self.output.channels_neutral[ch]
+        for _, build in self.telemetry.due(time_usec):
+            msg = build(self)
+            if msg is not None:
+                self.gcs.send(msg)
+        if not all(math.isfinite(c) for c in self.controls):  # defence in depth: never emit NaN
+            self.counters["nonfinite_outputs"] += 1
+            self.controls = list(DISARMED_CHANNELS)
+        return self.controls
+
+    def _enter_offboard(self) -> None:
+        if self._pending_position is not None:
+            self.navigator.set_position_goal(self._pending_position)
+        else:
+            self.navigator.hold_here(self.state)
+        if self._pending_attitude is not None:
+            self.navigator.set_attitude_goal(self._pending_attitude)
+
+    def actuator_message(self, time_usec: int, lockstep: bool) -> Any:
+        mode = ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.commander.status.armed:
+            mode |= ml.MAV_MODE_FLAG_SAFETY_ARMED
+        return ml.MAVLink_hil_actuator_controls_message(time_usec, self.controls, mode, 1 if lockstep else 0)

@@ -1,0 +1,181 @@
+"""Commander: arming, flight modes, take-off / landing progress and failsafes.
+
+Everything here runs on the autopilot clock (sim time in lockstep). Each request returns
+an honest (MAV_RESULT, reason) pair; the reason goes out as STATUSTEXT when refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from autopilot.guidance.goals import AttitudeGoal, PositionGoal
+from autopilot.guidance.navigator import Navigator
+from autopilot.modes import IMPLEMENTED, FlightMode
+from autopilot.types import VehicleState
+
+ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+
+LANDED_SPEED_M_S = 0.15
+LANDED_HEIGHT_M = 0.15
+LANDED_CONFIRM_S = 0.5
+OBSERVER_MIN_HEIGHT_M = 0.3
+
+
+@dataclass
+class CommanderStatus:
+    armed: bool = False
+    mode: FlightMode = FlightMode.AUTO_LOITER
+    flying: bool = False  # motors producing lift under control (take-off started, not yet landed)
+
+
+class Commander:
+    def __init__(self, navigator: Navigator, guidance: dict[str, float], failsafe: dict[str, float],
+                 rest_height_m: float, notify: Callable[[int, str], None]) -> None:
+        self.nav = navigator
+        self.status = CommanderStatus()
+        self.takeoff_alt = float(guidance["takeoff_altitude_m"])
+        self.takeoff_speed = float(guidance["takeoff_speed_m_s"])
+        self.land_speed = float(guidance["land_speed_m_s"])
+        self.offboard_timeout = float(failsafe["offboard_loss_timeout_s"])
+        self.rest_height = rest_height_m
+        self.notify = notify  # (severity, text) -> STATUSTEXT
+        self.last_setpoint_t = -1e9
+        self._landed_since: float | None = None
+        self._takeoff_target_z = 0.0
+        self.state: VehicleState | None = None
+
+    # --- queries -----------------------------------------------------------------------
+
+    @property
+    def armed(self) -> bool:
+        return self.status.armed
+
+    def height(self, state: VehicleState) -> float:
+        """Height of the centre of mass above its resting height (m)."""
+        return -state.pos_ned[2] - self.rest_height
+
+    def observer_active(self, state: VehicleState) -> bool:
+        return self.status.armed and self.status.flying and self.height(state) > OBSERVER_MIN_HEIGHT_M
+
+    def offboard_stream_alive(self, t: float) -> bool:
+        return t - self.last_setpoint_t <= self.offboard_timeout
+
+    # --- requests ----------------------------------------------------------------------
+
+    def arm(self, t: float) -> tuple[int, str]:
+        s = self.state
+        if self.status.armed:
+            return ACCEPTED, "already armed"
+        if s is None:
+            return TEMPORARILY_REJECTED, "arming refused: no state estimate yet"
+        if self.height(s) > LANDED_HEIGHT_M:
+            return DENIED, "arming refused: not on the ground"
+        self.status.armed = True
+        self.status.flying = False
+        self.nav.reset(s)
+        self.notify(6, "armed")
+        return ACCEPTED, ""
+
+    def disarm(self, t: float, force: bool = False) -> tuple[int, str]:
+        if not self.status.armed:
+            return ACCEPTED, "already disarmed"
+        if self.status.flying and not force:
+            return DENIED, "disarm refused: in the air (land first, or force)"
+        self.status.armed = False
+        self.status.flying = False
+        self.notify(6, "disarmed")
+        return ACCEPTED, ""
+
+    def set_mode(self, mode: FlightMode, t: float) -> tuple[int, str]:
+        if mode not in IMPLEMENTED:
+            return UNSUPPORTED, f"mode {mode.label} is not implemented"
+        s = self.state
+        if s is None:
+            return TEMPORARILY_REJECTED, "mode change refused: no state estimate yet"
+        if mode == self.status.mode and mode != FlightMode.AUTO_TAKEOFF:
+            return ACCEPTED, ""
+        if mode == FlightMode.OFFBOARD and not self.offboard_stream_alive(t):
+            return DENIED, "offboard refused: stream setpoints first"
+        if mode == FlightMode.AUTO_TAKEOFF:
+            return self.takeoff(None, t)
+        if mode == FlightMode.AUTO_LAND and not self.status.flying:
+            self.status.mode = mode
+            return ACCEPTED, ""
+        if mode in (FlightMode.AUTO_LOITER, FlightMode.POSCTL):
+            self.nav.set_vertical_speed_limit(None)
+            if self.status.flying:
+                self.nav.hold_here(s)
+        if mode == FlightMode.AUTO_LAND:
+            self._begin_land(s)
+        if mode == FlightMode.OFFBOARD:
+            self.nav.set_vertical_speed_limit(None)
+            if self.status.armed and not self.status.flying:
+                self.status.flying = True  # an offboard setpoint in the air is a take-off
+        self.status.mode = mode
+        return ACCEPTED, ""
+
+    def takeoff(self, altitude_m: float | None, t: float) -> tuple[int, str]:
+        s = self.state
+        if s is None:
+            return TEMPORARILY_REJECTED, "takeoff refused: no state estimate yet"
+        if not self.status.armed:
+            return TEMPORARILY_REJECTED, "takeoff refused: arm first"
+        alt = self.takeoff_alt if altitude_m is None else altitude_m
+        if not 0.5 <= alt <= 100.0:
+            return DENIED, f"takeoff refused: altitude {alt:.1f} m outside [0.5, 100]"
+        if self.status.flying and self.status.mode not in (FlightMode.AUTO_TAKEOFF,):
+            return DENIED, "takeoff refused: already flying"
+        if not self.status.flying:
+            self.nav.reset(s)
+        self.status.flying = True
+        self.status.mode = FlightMode.AUTO_TAKEOFF
+        self._takeoff_target_z = -alt
+        x, y, _ = s.pos_ned
+        self.nav.set_vertical_speed_limit(self.takeoff_speed)
+        self.nav.set_position_goal(PositionGoal((x, y, -alt), None, None, None, None))
+        return ACCEPTED, ""
+
+    def land(self, t: float) -> tuple[int, str]:
+        return self.set_mode(FlightMode.AUTO_LAND, t)
+
+    def _begin_land(self, s: VehicleState) -> None:
+        x, y, _ = self.nav.pos_ref.pos
+        self.nav.set_vertical_speed_limit(self.land_speed)
+        # aim below the ground: the descent continues at land_speed until touchdown is detected
+        self.nav.set_position_goal(PositionGoal((x, y, 1.0), None, None, None, None))
+        _, _, yaw = self.nav.attitude_goal.euler
+        self.nav.set_attitude_goal(AttitudeGoal((0.0, 0.0, yaw)))
+        self._landed_since = None
+
+    # --- per tick ------------------------------------------------------------------------
+
+    def update(self, t: float, state: VehicleState) -> None:
+        self.state = state
+        st = self.status
+        if not st.armed:
+            return
+        if st.mode == FlightMode.OFFBOARD and not st.flying:
+            st.flying = True  # armed in offboard: the setpoint stream flies the take-off
+        if st.mode == FlightMode.AUTO_TAKEOFF:
+            if abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3:
+                self.nav.set_vertical_speed_limit(None)
+                st.mode = FlightMode.AUTO_LOITER
+                self.notify(6, "takeoff complete: holding")
+        elif st.mode == FlightMode.OFFBOARD:
+            if not self.offboard_stream_alive(t):
+                st.mode = FlightMode.AUTO_LOITER
+                self.nav.hold_here(state)
+                self.notify(4, "offboard setpoints lost: holding position")
+        elif st.mode == FlightMode.AUTO_LAND and st.flying:
+            low = self.height(state) < LANDED_HEIGHT_M
+            still = abs(state.vel_ned[2]) < LANDED_SPEED_M_S
+            if low and still:
+                if self._landed_since is None:
+                    self._landed_since = t
+                elif t - self._landed_since >= LANDED_CONFIRM_S:
+                    st.flying = False
+                    st.armed = False
+                    self.notify(6, "landed: disarmed")
+            else:
+                self._landed_since = None

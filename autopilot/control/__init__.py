@@ -1,0 +1,1 @@
+"""Controllers (setpoint + state -> body wrench) and disturbance observers."""

@@ -1,0 +1,74 @@
+"""Ground-truth estimator: the simulator's truth, optionally with seeded noise.
+
+Attitude and body rates come from HIL_STATE_QUATERNION (floats). Its position and velocity
+fields are integers (1e-7 deg ~ 1.1 cm, 1 cm/s), too coarse for centimetre tracking, so
+position and velocity come from the dialect's float TRI_LOCAL_TRUTH sent in the same batch;
+if that message is absent, HIL_STATE_QUATERNION's integer fields are used.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from typing import Any
+
+from airframes import Airframe
+from autopilot.mathutil import euler_to_quat, quat_to_euler
+from autopilot.registry import ESTIMATORS
+from autopilot.types import Quat, Vec3, VehicleState
+
+EARTH_RADIUS_M = 6378137.0
+
+
+@ESTIMATORS.register("ground_truth")
+class GroundTruthEstimator:
+    def __init__(self, airframe: Airframe, config: dict[str, Any], seed: int = 0,
+                 home_lat_lon: tuple[float, float] = (47.397742, 8.545594)) -> None:
+        self.pos_noise = float(config.get("position_noise_m", 0.0))
+        self.att_noise = float(config.get("attitude_noise_rad", 0.0))
+        self._rng = random.Random(seed + 7919)
+        self._home = home_lat_lon
+        self._pos: Vec3 = (0.0, 0.0, -airframe.vehicle.gear_height_m)
+        self._vel: Vec3 = (0.0, 0.0, 0.0)
+        self._quat: Quat = (1.0, 0.0, 0.0, 0.0)
+        self._omega: Vec3 = (0.0, 0.0, 0.0)
+        self._on_ground = True
+        self._have_local = False
+        self.valid = False
+
+    def on_hil_state_quaternion(self, msg: Any) -> None:
+        q = tuple(float(x) for x in msg.attitude_quaternion)
+        n = math.sqrt(sum(x * x for x in q))
+        if not all(math.isfinite(x) for x in q) or n < 0.5:
+            return
+        self._quat = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+        self._omega = (float(msg.rollspeed), float(msg.pitchspeed), float(msg.yawspeed))
+        if not self._have_local:
+            lat0, lon0 = self._home
+            north = math.radians(msg.lat * 1e-7 - lat0) * EARTH_RADIUS_M
+            east = math.radians(msg.lon * 1e-7 - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+            self._pos = (north, east, -msg.alt * 1e-3)
+            self._vel = (msg.vx * 0.01, msg.vy * 0.01, msg.vz * 0.01)
+        self.valid = True
+
+    def on_local_truth(self, msg: Any) -> None:
+        vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+        if not all(math.isfinite(v) for v in vals):
+            return
+        self._have_local = True
+        self._pos = (float(msg.x), float(msg.y), float(msg.z))
+        self._vel = (float(msg.vx), float(msg.vy), float(msg.vz))
+        self._on_ground = bool(msg.on_ground)
+
+    def estimate(self, t: float) -> VehicleState:
+        pos, quat = self._pos, self._quat
+        if self.pos_noise > 0.0:
+            g = self._rng.gauss
+            pos = (pos[0] + g(0, self.pos_noise), pos[1] + g(0, self.pos_noise), pos[2] + g(0, self.pos_noise))
+        euler = quat_to_euler(quat)
+        if self.att_noise > 0.0:
+            g = self._rng.gauss
+            euler = (euler[0] + g(0, self.att_noise), euler[1] + g(0, self.att_noise),
+                     euler[2] + g(0, self.att_noise))
+            quat = euler_to_quat(*euler)
+        return VehicleState(t, pos, self._vel, quat, euler, self._omega, self._on_ground)

@@ -1,0 +1,1 @@
+"""Ground-station side: transports, message handlers, telemetry streams."""

@@ -1,0 +1,122 @@
+"""Incoming ground-station messages, one handler per message type, registered in one table."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from autopilot.commander import UNSUPPORTED
+from autopilot.gcs.commands import COMMANDS
+from autopilot.gcs.setpoints import SetpointRejected, attitude_goal_from_message, position_goal_from_message
+from autopilot.modes import mode_from_set_mode_message
+from mavlink_dialect import mavlink as ml
+
+if TYPE_CHECKING:
+    from autopilot.app import Autopilot
+
+Handler = Callable[["Autopilot", Any], None]
+HANDLERS: dict[str, Handler] = {}
+
+REJECT_NOTICE_INTERVAL_S = 1.0  # a flood of bad setpoints gets one STATUSTEXT per second
+
+
+def handles(msg_type: str) -> Callable[[Handler], Handler]:
+    def deco(fn: Handler) -> Handler:
+        HANDLERS[msg_type] = fn
+        return fn
+
+    return deco
+
+
+def for_us(ap: Autopilot, msg: Any) -> bool:
+    ts = getattr(msg, "target_system", 0)
+    tc = getattr(msg, "target_component", 0)
+    return ts in (0, ap.sysid) and tc in (0, ap.compid)
+
+
+def _run_command(ap: Autopilot, msg: Any, params: tuple[float, ...]) -> None:
+    if not for_us(ap, msg):
+        return
+    handler = COMMANDS.get(msg.command)
+    if handler is None:
+        result, reason = UNSUPPORTED, ""
+    elif not all(p == p for p in params[:1]) and msg.command not in (ml.MAV_CMD_NAV_TAKEOFF,):
+        result, reason = 2, "command refused: param1 is NaN"
+    else:
+        try:
+            result, reason = handler(ap, params)  # type: ignore[arg-type]
+        except (ValueError, OverflowError) as e:  # bad numbers in params: refuse, never die
+            result, reason = 2, f"command refused: {e}"
+    ap.counters["commands"] += 1
+    ap.gcs.send(ml.MAVLink_command_ack_message(msg.command, result, 0, 0, msg.get_srcSystem(),
+                                               msg.get_srcComponent()))
+    if reason and result != 0:
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
+
+
+@handles("COMMAND_LONG")
+def command_long(ap: Autopilot, msg: Any) -> None:
+    p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+    _run_command(ap, msg, tuple(float(x) for x in p))
+
+
+@handles("COMMAND_INT")
+def command_int(ap: Autopilot, msg: Any) -> None:
+    # x, y are lat/lon *1e7 in global frames; no supported command uses them yet
+    p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z)
+    _run_command(ap, msg, tuple(float(x) for x in p))
+
+
+@handles("SET_MODE")
+def set_mode(ap: Autopilot, msg: Any) -> None:
+    if msg.target_system not in (0, ap.sysid):
+        return
+    mode = mode_from_set_mode_message(int(msg.custom_mode))
+    if mode is None:
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"mode refused: unknown custom mode {msg.custom_mode}")
+        return
+    result, reason = ap.commander.set_mode(mode, ap.t)
+    if result != 0:
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
+
+
+def _reject(ap: Autopilot, reason: str) -> None:
+    ap.counters["setpoints_rejected"] += 1
+    if ap.t - ap.last_reject_notice_t >= REJECT_NOTICE_INTERVAL_S:
+        ap.last_reject_notice_t = ap.t
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
+
+
+@handles("SET_POSITION_TARGET_LOCAL_NED")
+def set_position_target(ap: Autopilot, msg: Any) -> None:
+    if not for_us(ap, msg):
+        return
+    try:
+        goal = position_goal_from_message(msg, ap.state)
+    except SetpointRejected as e:
+        _reject(ap, str(e))
+        return
+    ap.offboard_position_goal(goal)
+
+
+@handles("SET_ATTITUDE_TARGET")
+def set_attitude_target(ap: Autopilot, msg: Any) -> None:
+    if not for_us(ap, msg):
+        return
+    try:
+        goal = attitude_goal_from_message(msg, ap.navigator.max_tilt)
+    except SetpointRejected as e:
+        _reject(ap, str(e))
+        return
+    ap.offboard_attitude_goal(goal)
+
+
+@handles("TRI_SIM_FAULT")
+def sim_fault(ap: Autopilot, msg: Any) -> None:
+    """Fault injection is the simulator's: forward it over the sim link, as a router would."""
+    ap.forward_to_sim(msg)
+
+
+@handles("HEARTBEAT")
+def heartbeat(ap: Autopilot, msg: Any) -> None:
+    ap.counters["gcs_heartbeats"] += 1

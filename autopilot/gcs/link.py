@@ -1,0 +1,74 @@
+"""The ground-station link: MAVLink framing over one or more transports, plus the tlog.
+
+Outgoing messages are packed once (sysid 1, compid 1) and written to every transport.
+Incoming bytes are parsed per peer; bad frames are dropped and counted, never raised.
+The tlog holds every frame in and out, each prefixed by the autopilot clock in µs
+(big-endian uint64, the .tlog convention; in lockstep that clock is sim time).
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any, BinaryIO
+
+from autopilot.gcs.transport import Peer, Transport
+from mavlink_dialect import mavlink, new_mav
+
+SYSID, COMPID = 1, 1
+
+
+class GcsLink:
+    def __init__(self, transports: list[Transport], tlog: BinaryIO | None = None) -> None:
+        self.transports = transports
+        self.mav = new_mav(SYSID, COMPID)
+        self._parsers: dict[tuple[int, Peer], Any] = {}
+        self.tlog = tlog
+        self.clock_us = 0
+        self.rx_frames = 0
+        self.rx_bad = 0
+        self.tx_frames = 0
+
+    def _log(self, data: bytes) -> None:
+        if self.tlog is not None:
+            self.tlog.write(struct.pack(">Q", self.clock_us) + data)
+
+    def send(self, msg: Any) -> None:
+        data = msg.pack(self.mav)
+        self.tx_frames += 1
+        self._log(data)
+        for t in self.transports:
+            t.send(data)
+
+    def receive(self) -> list[Any]:
+        msgs = []
+        for ti, t in enumerate(self.transports):
+            for data, peer in t.receive():
+                key = (ti, peer)
+                parser = self._parsers.get(key)
+                if parser is None:
+                    parser = new_mav(SYSID, COMPID)
+                    self._parsers[key] = parser
+                try:
+                    parsed = parser.parse_buffer(data) or []
+                except Exception:  # pymavlink raises on some malformed input even when robust
+                    self.rx_bad += 1
+                    parser.buf = bytearray()
+                    parser.buf_index = 0
+                    continue
+                for m in parsed:
+                    if m.get_type() == "BAD_DATA":
+                        self.rx_bad += 1
+                        continue
+                    self.rx_frames += 1
+                    self._log(m.get_msgbuf())
+                    msgs.append(m)
+        return msgs
+
+    def statustext(self, severity: int, text: str) -> None:
+        self.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+
+    def close(self) -> None:
+        for t in self.transports:
+            t.close()
+        if self.tlog is not None:
+            self.tlog.close()

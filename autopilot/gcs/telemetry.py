@@ -1,0 +1,196 @@
+"""Telemetry streams at standard rates, on the autopilot clock; SET_MESSAGE_INTERVAL changes them.
+
+Each stream is a builder registered by message name with a default rate. The builders read
+the autopilot's latest snapshot (`Autopilot`), so adding a stream is one function here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from mavlink_dialect import mavlink as ml
+
+if TYPE_CHECKING:
+    from autopilot.app import Autopilot
+
+Builder = Callable[["Autopilot"], Any]
+STREAMS: dict[str, tuple[float, Builder]] = {}  # name -> (default rate Hz, builder)
+
+EARTH_RADIUS_M = 6378137.0
+NAN3 = [math.nan] * 3
+
+SENSORS_PRESENT = (
+    ml.MAV_SYS_STATUS_SENSOR_3D_GYRO | ml.MAV_SYS_STATUS_SENSOR_3D_ACCEL | ml.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | ml.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | ml.MAV_SYS_STATUS_SENSOR_GPS
+    | ml.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | ml.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | ml.MAV_SYS_STATUS_SENSOR_YAW_POSITION | ml.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | ml.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | ml.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | ml.MAV_SYS_STATUS_SENSOR_AHRS | ml.MAV_SYS_STATUS_PREARM_CHECK
+)
+
+
+def stream(name: str, rate_hz: float) -> Callable[[Builder], Builder]:
+    def deco(fn: Builder) -> Builder:
+        STREAMS[name] = (rate_hz, fn)
+        return fn
+
+    return deco
+
+
+def local_to_global(ap: Autopilot, pos_ned: tuple[float, float, float]) -> tuple[int, int, int]:
+    lat0, lon0, alt0 = ap.home
+    lat = lat0 + math.degrees(pos_ned[0] / EARTH_RADIUS_M)
+    lon = lon0 + math.degrees(pos_ned[1] / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((alt0 - pos_ned[2]) * 1000))
+
+
+@stream("HEARTBEAT", 1.0)
+def heartbeat(ap: Autopilot) -> Any:
+    st = ap.commander.status
+    base = ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | ml.MAV_MODE_FLAG_STABILIZE_ENABLED | ml.MAV_MODE_FLAG_GUIDED_ENABLED
+    if st.armed:
+        base |= ml.MAV_MODE_FLAG_SAFETY_ARMED
+    status = ml.MAV_STATE_ACTIVE if st.armed else ml.MAV_STATE_STANDBY
+    return ml.MAVLink_heartbeat_message(
+        ml.MAV_TYPE_TRICOPTER, ml.MAV_AUTOPILOT_GENERIC, base, st.mode.custom_mode, status, 3
+    )
+
+
+@stream("SYS_STATUS", 1.0)
+def sys_status(ap: Autopilot) -> Any:
+    healthy = SENSORS_PRESENT if ap.estimator_valid else 0
+    return ml.MAVLink_sys_status_message(
+        SENSORS_PRESENT, SENSORS_PRESENT, healthy, int(ap.load_permille), 16800, -1, 100, 0,
+        min(ap.gcs.rx_bad, 65535), min(ap.counters["setpoints_rejected"], 65535), 0, 0, 0,
+    )
+
+
+@stream("EXTENDED_SYS_STATE", 2.0)
+def extended_sys_state(ap: Autopilot) -> Any:
+    return ml.MAVLink_extended_sys_state_message(ml.MAV_VTOL_STATE_UNDEFINED, ap.landed_state())
+
+
+@stream("ATTITUDE", 50.0)
+def attitude(ap: Autopilot) -> Any:
+    s = ap.state
+    return ml.MAVLink_attitude_message(ap.time_boot_ms, *s.euler, *s.omega_frd)
+
+
+@stream("ATTITUDE_QUATERNION", 50.0)
+def attitude_quaternion(ap: Autopilot) -> Any:
+    s = ap.state
+    return ml.MAVLink_attitude_quaternion_message(ap.time_boot_ms, *s.quat, *s.omega_frd)
+
+
+@stream("LOCAL_POSITION_NED", 50.0)
+def local_position_ned(ap: Autopilot) -> Any:
+    s = ap.state
+    return ml.MAVLink_local_position_ned_message(ap.time_boot_ms, *s.pos_ned, *s.vel_ned)
+
+
+@stream("GLOBAL_POSITION_INT", 10.0)
+def global_position_int(ap: Autopilot) -> Any:
+    s = ap.state
+    lat, lon, alt = local_to_global(ap, s.pos_ned)
+    rel = int(round(-s.pos_ned[2] * 1000))
+    v = [int(max(-32767, min(32767, round(c * 100)))) for c in s.vel_ned]
+    hdg = int(round(math.degrees(s.euler[2]) % 360.0 * 100)) % 36000
+    return ml.MAVLink_global_position_int_message(ap.time_boot_ms, lat, lon, alt, rel, v[0], v[1], v[2], hdg)
+
+
+@stream("HOME_POSITION", 0.5)
+def home_position(ap: Autopilot) -> Any:
+    lat, lon, alt = local_to_global(ap, (0.0, 0.0, 0.0))
+    return ml.MAVLink_home_position_message(lat, lon, alt, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
+                                            ap.time_usec)
+
+
+@stream("SERVO_OUTPUT_RAW", 10.0)
+def servo_output_raw(ap: Autopilot) -> Any:
+    pwm = []
+    for i, u in enumerate(ap.controls):
+        kind = ap.channel_kinds.get(i)
+        if kind is None:
+            pwm.append(0)
+        elif kind == "motor":
+            pwm.append(int(1000 + 1000 * u))
+        else:
+            pwm.append(int(1500 + 500 * u))
+    return ml.MAVLink_servo_output_raw_message(ap.time_usec & 0xFFFFFFFF, 0, *pwm)
+
+
+@stream("TRI_ACTUATOR_STATE", 25.0)
+def actuator_state(ap: Autopilot) -> Any:
+    fb = ap.actuator_feedback
+    cmd = ap.last_allocation.setpoint if ap.last_allocation is not None else None
+    thrust_cmd = list(cmd.thrust) if cmd is not None and ap.commander.armed else [0.0] * 3
+    ta_cmd = [t[0] for t in cmd.tilts] if cmd is not None else NAN3
+    tb_cmd = [t[1] for t in cmd.tilts] if cmd is not None else NAN3
+    speed_cmd = [ap.output.rotor_speed(i, f) for i, f in enumerate(thrust_cmd)]
+    if fb is None:
+        speed, thrust, ta, tb = NAN3, NAN3, NAN3, NAN3
+    else:
+        speed, thrust, ta, tb = list(fb.rotor_speed), list(fb.thrust), list(fb.tilt_a), list(fb.tilt_b)
+    return ml.MAVLink_tri_actuator_state_message(
+        ap.time_usec, speed_cmd, speed, thrust_cmd, thrust, ta_cmd, ta, tb_cmd, tb, NAN3
+    )
+
+
+@stream("TRI_ALLOCATION_STATUS", 25.0)
+def allocation_status(ap: Autopilot) -> Any:
+    a = ap.last_allocation
+    if a is None:
+        return None
+    return ml.MAVLink_tri_allocation_status_message(
+        ap.time_usec, list(a.requested), list(a.achieved), a.saturated_mask, ap.output.active_mask,
+        min(a.iterations, 255), int(a.feasible),
+    )
+
+
+@stream("TRI_DISTURBANCE_ESTIMATE", 25.0)
+def disturbance_estimate(ap: Autopilot) -> Any:
+    return ml.MAVLink_tri_disturbance_estimate_message(
+        ap.time_usec, list(ap.disturbance), int(ap.observer.enabled)
+    )
+
+
+@stream("TRI_CONTROLLER_STATUS", 25.0)
+def controller_status(ap: Autopilot) -> Any:
+    s, sp = ap.state, ap.trajectory
+    if sp is None:
+        return None
+    pe = [s.pos_ned[i] - sp.pos_ned[i] for i in range(3)]
+    ve = [s.vel_ned[i] - sp.vel_ned[i] for i in range(3)]
+    ae = [s.euler[0] - sp.euler[0], s.euler[1] - sp.euler[1],
+          (s.euler[2] - sp.euler[2] + math.pi) % (2 * math.pi) - math.pi]
+    return ml.MAVLink_tri_controller_status_message(
+        ap.time_usec, pe, ve, ae, math.nan, ap.controller.type_id
+    )
+
+
+class TelemetryScheduler:
+    """Due-time per stream, in autopilot microseconds. Interval 0 / negative rate disables."""
+
+    def __init__(self) -> None:
+        self.interval_us: dict[str, int] = {n: int(1e6 / r) for n, (r, _) in STREAMS.items()}
+        self.next_us: dict[str, int] = dict.fromkeys(STREAMS, 0)
+
+    def set_interval(self, name: str, interval_us: int | None) -> None:
+        """None restores the default; 0 or less disables."""
+        if interval_us is None:
+            interval_us = int(1e6 / STREAMS[name][0])
+        self.interval_us[name] = interval_us
+        self.next_us[name] = 0
+
+    def due(self, now_us: int) -> list[tuple[str, Builder]]:
+        out = []
+        for name, (_, fn) in STREAMS.items():
+            iv = self.interval_us[name]
+            if iv <= 0 or now_us < self.next_us[name]:
+                continue
+            nxt = self.next_us[name] + iv
+            self.next_us[name] = nxt if nxt > now_us else now_us + iv
+            out.append((name, fn))
+        return out

@@ -1,0 +1,81 @@
+"""Third-order reference model that turns step setpoints into smooth trajectories.
+
+Per axis: jerk = w^3 (p_t - p) + 3 w^2 (v_t - v) + 3 w (a_t - a), a triple pole at -w, so
+a step in position gives continuous acceleration (feedback linearization is never handed
+a discontinuity beyond what the servos can follow). A target that already carries its own
+velocity and acceleration (a streamed trajectory) is followed with an error driven only by
+its jerk. The position error fed in is clipped to 3 v_max / w, which caps the cruise speed
+at v_max; the acceleration is clipped to a_max.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class AxisReference:
+    __slots__ = ("p", "v", "a", "w", "v_max", "a_max")
+
+    def __init__(self, w: float, v_max: float, a_max: float, p0: float = 0.0) -> None:
+        self.w, self.v_max, self.a_max = w, v_max, a_max
+        self.p, self.v, self.a = p0, 0.0, 0.0
+
+    def reset(self, p0: float) -> None:
+        self.p, self.v, self.a = p0, 0.0, 0.0
+
+    def step(self, dt: float, p_t: float, v_t: float = 0.0, a_t: float = 0.0) -> None:
+        w = self.w
+        e_max = 3.0 * self.v_max / w
+        e = p_t - self.p
+        if e > e_max:
+            e = e_max
+        elif e < -e_max:
+            e = -e_max
+        v_t = max(-self.v_max, min(self.v_max, v_t))
+        jerk = w * w * w * e + 3.0 * w * w * (v_t - self.v) + 3.0 * w * (a_t - self.a)
+        a = self.a + dt * jerk
+        a = max(-self.a_max, min(self.a_max, a))
+        self.a = a
+        self.v += dt * a
+        self.p += dt * self.v
+
+
+class Reference3:
+    """Three axes sharing a bandwidth; optional per-axis speed limits."""
+
+    def __init__(self, w: float, v_max: float, a_max: float) -> None:
+        self.axes = (AxisReference(w, v_max, a_max), AxisReference(w, v_max, a_max),
+                     AxisReference(w, v_max, a_max))
+        self.default_v_max = v_max
+
+    def reset(self, p0: tuple[float, float, float]) -> None:
+        for ax, p in zip(self.axes, p0, strict=True):
+            ax.reset(p)
+
+    def set_speed_limit(self, axis: int, v_max: float | None) -> None:
+        self.axes[axis].v_max = self.default_v_max if v_max is None else v_max
+
+    def step(self, dt: float, p_t: tuple[float, float, float], v_t: tuple[float, float, float],
+             a_t: tuple[float, float, float]) -> None:
+        for i in range(3):
+            self.axes[i].step(dt, p_t[i], v_t[i], a_t[i])
+
+    @property
+    def pos(self) -> tuple[float, float, float]:
+        a, b, c = self.axes
+        return (a.p, b.p, c.p)
+
+    @property
+    def vel(self) -> tuple[float, float, float]:
+        a, b, c = self.axes
+        return (a.v, b.v, c.v)
+
+    @property
+    def acc(self) -> tuple[float, float, float]:
+        a, b, c = self.axes
+        return (a.a, b.a, c.a)
+
+
+def unwrap_near(angle: float, reference: float) -> float:
+    """The representative of `angle` (mod 2 pi) closest to `reference`."""
+    return reference + (angle - reference + math.pi) % (2.0 * math.pi) - math.pi

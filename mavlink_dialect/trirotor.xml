@@ -1,0 +1,124 @@
+<?xml version="1.0"?>
+<!--
+  trirotor-sil MAVLink dialect (see DESIGN.md section 6).
+
+  Adds what common.xml cannot express for tilting tri-rotor airframes: per-rotor commanded versus
+  measured actuator state, control-allocation status, disturbance estimate, controller status and
+  simulator fault injection / truth.
+
+  Message ids 23000-23006 are a private block that clashes with no message in pymavlink's all.xml
+  or anything it includes (tests/test_dialect.py checks this by parsing the XML, not by a list).
+
+  Names are an interface: other modules code against them. Do not rename; append new fields only as
+  <extensions> and new messages with new ids.
+
+  After editing, regenerate the Python module with:  python -m mavlink_dialect.generate
+-->
+<mavlink>
+  <include>common.xml</include>
+  <version>3</version>
+  <dialect>0</dialect>
+  <enums>
+    <enum name="TRI_FAULT_TYPE">
+      <description>Simulator fault / disturbance injected by TRI_SIM_FAULT. Bit n of TRI_SIM_STATUS.faults_active is set while fault type n is active.</description>
+      <entry value="0" name="TRI_FAULT_CLEAR_ALL">
+        <description>Clear every injected fault (index, value and enable are ignored). Restores nominal motors, servos, no wind and the disturbance profile off.</description>
+      </entry>
+      <entry value="1" name="TRI_FAULT_DISTURBANCE_PROFILE">
+        <description>Switch the airframe's lumped disturbance profile (paper 000 eq. 40) on (enable=1) or off (enable=0). index and value are ignored.</description>
+      </entry>
+      <entry value="2" name="TRI_FAULT_MOTOR_EFFICIENCY">
+        <description>Scale one rotor's thrust: index = rotor (0-based), value = efficiency 0..1 (1 = nominal, 0 = dead motor). enable=0 restores the nominal efficiency.</description>
+      </entry>
+      <entry value="3" name="TRI_FAULT_SERVO_STUCK">
+        <description>Stick one servo: index = output channel (0-based), enable=1 = stuck at its current angle, enable=0 = released. value is ignored.</description>
+      </entry>
+      <entry value="4" name="TRI_FAULT_WIND">
+        <description>Constant wind: value = wind speed in m/s blowing from north (i.e. towards south), enable=1 on, enable=0 off. index is ignored.</description>
+      </entry>
+    </enum>
+    <enum name="TRI_CONTROLLER_TYPE">
+      <description>Flight controller law running in the autopilot.</description>
+      <entry value="1" name="TRI_CONTROLLER_FEEDBACK_LINEARIZATION">
+        <description>Feedback-linearization controller.</description>
+      </entry>
+      <entry value="2" name="TRI_CONTROLLER_PID">
+        <description>Cascaded PID controller.</description>
+      </entry>
+      <entry value="3" name="TRI_CONTROLLER_HINF_LOOP_SHAPING">
+        <description>H-infinity loop-shaping controller.</description>
+      </entry>
+      <entry value="4" name="TRI_CONTROLLER_OUTPUT_ZEROING">
+        <description>Output-zeroing controller.</description>
+      </entry>
+    </enum>
+  </enums>
+  <messages>
+    <message id="23000" name="TRI_LOCAL_TRUTH">
+      <description>Simulator ground truth of the vehicle's local position and velocity (NED, relative to the simulation origin). Sent by the simulator; never an estimate.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (simulation time since start).</field>
+      <field type="float" name="x" units="m">True X position (north), NED.</field>
+      <field type="float" name="y" units="m">True Y position (east), NED.</field>
+      <field type="float" name="z" units="m">True Z position (down), NED.</field>
+      <field type="float" name="vx" units="m/s">True X velocity (north), NED.</field>
+      <field type="float" name="vy" units="m/s">True Y velocity (east), NED.</field>
+      <field type="float" name="vz" units="m/s">True Z velocity (down), NED.</field>
+      <field type="uint8_t" name="on_ground">1 if the vehicle is in contact with the ground, 0 otherwise.</field>
+    </message>
+    <message id="23001" name="TRI_ACTUATOR_STATE">
+      <description>Per-arm actuator state, commanded versus measured. Index i of every array is arm/rotor i. Entries for joints the airframe does not have are NaN.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot / simulation start).</field>
+      <field type="float[3]" name="rotor_speed_cmd" units="rad/s">Commanded rotor speed per arm.</field>
+      <field type="float[3]" name="rotor_speed" units="rad/s">Measured rotor speed per arm.</field>
+      <field type="float[3]" name="thrust_cmd" units="N">Commanded rotor thrust per arm.</field>
+      <field type="float[3]" name="thrust" units="N">Measured (or simulated) rotor thrust per arm.</field>
+      <field type="float[3]" name="tilt_a_cmd" units="rad">Commanded tilt angle of the first tilt joint per arm, NaN where the airframe has no such joint.</field>
+      <field type="float[3]" name="tilt_a" units="rad">Measured tilt angle of the first tilt joint per arm, NaN where the airframe has no such joint.</field>
+      <field type="float[3]" name="tilt_b_cmd" units="rad">Commanded tilt angle of the second tilt joint per arm, NaN where the airframe has no such joint.</field>
+      <field type="float[3]" name="tilt_b" units="rad">Measured tilt angle of the second tilt joint per arm, NaN where the airframe has no such joint.</field>
+      <field type="float[3]" name="motor_torque_cmd" units="N.m">Commanded motor torque per arm, NaN where unused.</field>
+    </message>
+    <message id="23002" name="TRI_ALLOCATION_STATUS">
+      <description>Control-allocation status: the body wrench asked of the allocator versus the wrench the chosen actuator outputs produce.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot / simulation start).</field>
+      <field type="float[6]" name="wrench_requested">Requested body wrench, body FRD: force X, Y, Z [N] then moment L, M, N [N.m]. Mixed units, hence no units attribute.</field>
+      <field type="float[6]" name="wrench_achieved">Achieved body wrench, body FRD: force X, Y, Z [N] then moment L, M, N [N.m]. Mixed units, hence no units attribute.</field>
+      <field type="uint16_t" name="saturated" display="bitmask">Bitmask over output channels: bit n set = output channel n is at a limit.</field>
+      <field type="uint16_t" name="active" display="bitmask">Bitmask over output channels: bit n set = output channel n is in use.</field>
+      <field type="uint8_t" name="iterations">Number of allocator solver iterations used for this solution.</field>
+      <field type="uint8_t" name="feasible">1 if the requested wrench was achievable within actuator limits, 0 otherwise.</field>
+    </message>
+    <message id="23003" name="TRI_DISTURBANCE_ESTIMATE">
+      <description>Lumped disturbance estimate from the autopilot's disturbance observer.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot / simulation start).</field>
+      <field type="float[6]" name="d">Estimated disturbance as body accelerations: on u, v, w [m/s/s] then on p, q, r [rad/s/s]. Mixed units, hence no units attribute.</field>
+      <field type="uint8_t" name="enabled">1 if the disturbance observer is enabled (its estimate is fed back), 0 otherwise.</field>
+    </message>
+    <message id="23004" name="TRI_CONTROLLER_STATUS">
+      <description>Flight-controller tracking errors and robustness margin.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot / simulation start).</field>
+      <field type="float[3]" name="pos_err" units="m">Position error X, Y, Z (NED), estimate minus setpoint.</field>
+      <field type="float[3]" name="vel_err" units="m/s">Velocity error X, Y, Z (NED), estimate minus setpoint.</field>
+      <field type="float[3]" name="att_err" units="rad">Attitude error roll, pitch, yaw, estimate minus setpoint.</field>
+      <field type="float" name="robust_margin">Robust stability margin of the active controller (e.g. H-infinity loop-shaping epsilon), dimensionless; NaN when not applicable.</field>
+      <field type="uint8_t" name="controller" enum="TRI_CONTROLLER_TYPE">Active controller law.</field>
+    </message>
+    <message id="23005" name="TRI_SIM_FAULT">
+      <description>Command to the simulator: inject or clear a fault / disturbance. Meaning of index, value and enable depends on the fault type (see TRI_FAULT_TYPE).</description>
+      <field type="uint8_t" name="target_system">System ID of the simulator.</field>
+      <field type="uint8_t" name="target_component">Component ID of the simulator.</field>
+      <field type="uint8_t" name="fault" enum="TRI_FAULT_TYPE">Fault type.</field>
+      <field type="uint8_t" name="index">Rotor or output channel the fault applies to (0-based), where the fault type uses it.</field>
+      <field type="float" name="value">Fault value (efficiency 0..1, wind speed in m/s, ...), where the fault type uses it.</field>
+      <field type="uint8_t" name="enable">1 = inject / enable, 0 = remove / disable.</field>
+    </message>
+    <message id="23006" name="TRI_SIM_STATUS">
+      <description>Simulator status: active faults and the disturbance actually applied (truth).</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (simulation time since start).</field>
+      <field type="uint32_t" name="faults_active" display="bitmask">Bitmask: bit n set = fault type n (TRI_FAULT_TYPE) is active.</field>
+      <field type="uint8_t" name="disturbance_active">1 if the disturbance profile is being applied, 0 otherwise.</field>
+      <field type="float[6]" name="disturbance">Applied disturbance (truth) as body accelerations: on u, v, w [m/s/s] then on p, q, r [rad/s/s], same as TRI_DISTURBANCE_ESTIMATE.d. Mixed units, hence no units attribute.</field>
+      <field type="float" name="real_time_factor">Simulation time advanced per wall-clock time (1 = real time), dimensionless.</field>
+    </message>
+  </messages>
+</mavlink>
