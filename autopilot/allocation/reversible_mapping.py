@@ -17,6 +17,7 @@ All per-step math is plain floats; numpy is used only at construction.
 from __future__ import annotations
 
 import math
+from operator import mul
 
 import numpy as np
 
@@ -105,16 +106,14 @@ class ReversibleMappingAllocator:
         radius = self.f_max * SHRINK
         nr = self._null_rows
         ncols = self._null_cols
-        k = len(ncols)
-        z = [0.0] * k
         c = c0v
         for it in range(1, self.max_iterations + 1):
             p = []
             for i in range(self.n_arms):
                 p.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], radius, C0_MARGIN_N))
             diff = [pi - ci for pi, ci in zip(p, c0v, strict=True)]
-            z = [sum(col[j] * diff[j] for j in range(len(diff))) for col in ncols]
-            c = [c0v[j] + sum(nr[j][m] * z[m] for m in range(k)) for j in range(len(c0v))]
+            z = [sum(map(mul, col, diff)) for col in ncols]
+            c = [c0 + sum(map(mul, row, z)) for c0, row in zip(c0v, nr, strict=True)]
             if self._feasible(c, self.f_max, 0.0):
                 return c, it, True
         return c, self.max_iterations, False
@@ -126,7 +125,8 @@ class ReversibleMappingAllocator:
         if not all(math.isfinite(x) for x in u):
             u = tuple(ZERO_WRENCH)
             wrench = ZERO_WRENCH
-        c = [sum(row[j] * u[j] for j in range(6)) for row in self._pinv_rows]
+        u0, u1, u2, u3, u4, u5 = u
+        c = [a * u0 + b * u1 + c_ * u2 + d * u3 + e * u4 + f * u5 for a, b, c_, d, e, f in self._pinv_rows]
         iterations = 0
         exact = True
         if not self._feasible(c, self.f_max, 0.0):
@@ -161,7 +161,7 @@ class ReversibleMappingAllocator:
         for f, (alpha, beta) in zip(thrust, tilts, strict=True):
             cb_ = math.cos(beta)
             achieved_c += [f * math.sin(alpha) * cb_, f * math.sin(beta), f * math.cos(alpha) * cb_]
-        ach = [sum(row[j] * achieved_c[j] for j in range(len(achieved_c))) for row in self._b_rows]
+        ach = [sum(map(mul, row, achieved_c)) for row in self._b_rows]
         achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         feasible = exact and max(abs(a - b) for a, b in zip(ach, u, strict=True)) < 1e-6
         return AllocationResult(

@@ -1,0 +1,73 @@
+"""Median and p99 time of one autopilot control step (9-input airframe), DESIGN §9: <= 50 µs.
+
+A step here is what Autopilot.tick runs in flight minus the GCS I/O: estimator, navigator,
+feedback linearization, NDOB, allocation and the output map, on a hovering, tilted vehicle.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from airframes import load_airframe
+from autopilot.allocation.reversible_mapping import ReversibleMappingAllocator
+from autopilot.control.feedback_linearization import FeedbackLinearization
+from autopilot.control.ndob import NonlinearDisturbanceObserver
+from autopilot.estimation.ground_truth import GroundTruthEstimator
+from autopilot.guidance.goals import AttitudeGoal, PositionGoal
+from autopilot.guidance.navigator import Navigator
+from autopilot.mathutil import euler_to_quat
+from autopilot.output_map import OutputMap
+from autopilot.types import ZERO_WRENCH
+
+
+class _Msg:
+    def __init__(self, **kw: object) -> None:
+        self.__dict__.update(kw)
+
+
+def measure(n: int = 20000) -> dict[str, float]:
+    af = load_airframe("tilt_tri_2dof")
+    cfg = af.autopilot
+    est = GroundTruthEstimator(af, cfg.estimator)
+    nav = Navigator(cfg.guidance)
+    ctl = FeedbackLinearization(af, cfg.controller)
+    obs = NonlinearDisturbanceObserver(af, cfg.observer)
+    alloc = ReversibleMappingAllocator(af, cfg.allocator)
+    out = OutputMap(af)
+    q = euler_to_quat(0.2, 0.1, 0.3)
+    hsq = _Msg(attitude_quaternion=q, rollspeed=0.01, pitchspeed=-0.02, yawspeed=0.03)
+    lt = _Msg(x=1.0, y=1.0, z=-3.0, vx=0.01, vy=0.0, vz=-0.01, on_ground=0)
+    est.on_local_truth(lt)
+    est.on_hil_state_quaternion(hsq)
+    nav.reset(est.estimate(0.0))
+    nav.set_position_goal(PositionGoal((1.0, 1.0, -3.0), None, None, None, None))
+    nav.set_attitude_goal(AttitudeGoal((0.2, 0.1, 0.3)))
+    applied = ZERO_WRENCH
+    samples = []
+    dt = 0.004
+    for k in range(n):
+        t = k * dt
+        t0 = time.perf_counter_ns()
+        est.on_hil_state_quaternion(hsq)
+        est.on_local_truth(lt)
+        s = est.estimate(t)
+        sp = nav.step(dt)
+        d = obs.update(t, s, applied)
+        u = ctl.update(t, s, sp, d)
+        res = alloc.allocate(u, s)
+        applied = res.achieved
+        out.channels(res.setpoint)
+        samples.append(time.perf_counter_ns() - t0)
+    samples.sort()
+    return {"median_us": statistics.median(samples) / 1e3, "p99_us": samples[int(0.99 * n)] / 1e3}
+
+
+def main() -> None:
+    r = measure()
+    print(f"control step (estimator+guidance+FL+NDOB+allocation+output, 9 inputs): "
+          f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us   [budget: median <= 50 us]")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Command-line ground-station tools built on pymavlink: fly, watch, demo, plots."""

@@ -1,0 +1,115 @@
+"""tri-gcs: a command-line ground station for tri-sil (pymavlink).
+
+    tri-gcs arm
+    tri-gcs takeoff 3
+    tri-gcs goto 1 1 -3 --attitude 0.2 0.1 0.3     # NED metres; roll pitch yaw in rad
+    tri-gcs attitude 0.2 0 0                        # hold position, change attitude
+    tri-gcs land
+    tri-gcs watch                                   # live telemetry
+
+Connects with --connect (default udpin:0.0.0.0:14550, where tri-autopilot sends, as PX4 SITL).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from gcs_tools.client import GcsError, GroundStation
+from gcs_tools.flight import ensure_airborne, goto, land
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tri-gcs", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--connect", default="udpin:0.0.0.0:14550", help="pymavlink device string")
+    p.add_argument("--timeout", type=float, default=60.0, help="vehicle-time limit of each step (s)")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("arm", help="arm the motors")
+    sub.add_parser("disarm", help="disarm (on the ground)")
+    t = sub.add_parser("takeoff", help="arm if needed and take off")
+    t.add_argument("altitude", type=float, nargs="?", default=2.5, help="metres above home")
+    g = sub.add_parser("goto", help="fly offboard to a NED position, optionally holding an attitude")
+    g.add_argument("north", type=float)
+    g.add_argument("east", type=float)
+    g.add_argument("down", type=float)
+    g.add_argument("--attitude", type=float, nargs=3, metavar=("ROLL", "PITCH", "YAW"), default=None)
+    g.add_argument("--hold", type=float, default=3.0, help="keep streaming this long once there (s)")
+    a = sub.add_parser("attitude", help="hold the current position at this attitude")
+    a.add_argument("roll", type=float)
+    a.add_argument("pitch", type=float)
+    a.add_argument("yaw", type=float)
+    sub.add_parser("land", help="land and disarm")
+    w = sub.add_parser("watch", help="print live telemetry")
+    w.add_argument("--seconds", type=float, default=math.inf)
+    return p
+
+
+def watch(gs: GroundStation, seconds: float) -> None:
+    gs.wait_heartbeat()
+    end = gs.t + seconds
+    next_print = 0.0
+    while gs.t < end:
+        gs.pump(0.1)
+        if gs.t >= next_print:
+            next_print = gs.t + 0.5
+            p, a = gs.position(), gs.attitude()
+            cs = gs.latest.get("TRI_CONTROLLER_STATUS")
+            err = "" if cs is None else f" err {math.sqrt(sum(e * e for e in cs.pos_err)):.3f} m"
+            print(f"t {gs.t:7.2f}  mode {gs.px4_mode}  armed {int(gs.armed)}  "
+                  f"NED {p[0]:6.2f} {p[1]:6.2f} {p[2]:6.2f}  RPY {a[0]:5.2f} {a[1]:5.2f} {a[2]:5.2f}{err}",
+                  flush=True)
+            for s in gs.statustexts:
+                print(f"  STATUSTEXT {s}")
+            gs.statustexts.clear()
+
+
+def run(args: argparse.Namespace) -> None:
+    gs = GroundStation(args.connect)
+    try:
+        gs.wait_heartbeat()
+        if args.cmd == "arm":
+            gs.arm()
+        elif args.cmd == "disarm":
+            gs.disarm()
+        elif args.cmd == "takeoff":
+            ensure_airborne(gs, args.altitude)
+        elif args.cmd in ("goto", "attitude"):
+            ensure_airborne(gs)
+            if args.cmd == "goto":
+                pos = (args.north, args.east, args.down)
+                euler = None if args.attitude is None else tuple(args.attitude)
+            else:
+                gs.pump(0.2)
+                pos = gs.position()
+                euler = (args.roll, args.pitch, args.yaw)
+            e_pos, e_att = goto(gs, pos, euler, timeout_s=args.timeout)  # type: ignore[arg-type]
+            stream = gs.offboard_stream(lambda t: (pos, euler))
+            gs.wait_sim_time(args.hold, stream)
+            print(f"reached {pos} attitude {euler}: position error {e_pos:.3f} m, attitude error {e_att:.4f} rad")
+        elif args.cmd == "land":
+            land(gs, args.timeout)
+        elif args.cmd == "watch":
+            watch(gs, args.seconds)
+        print(f"{args.cmd}: done")
+    finally:
+        for s in gs.statustexts:
+            print(f"STATUSTEXT {s}")
+        gs.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        run(args)
+    except GcsError as e:
+        print(f"tri-gcs {args.cmd}: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,228 @@
+"""A small pymavlink ground station, used by tri-gcs, the demo and the SIL tests.
+
+Time: everything that waits does so on the *vehicle's* clock (time_boot_ms of its telemetry,
+sim time in lockstep), so the same script works at --speed 1 and --speed max. Setpoint
+streams are paced by that clock too. Wall-clock time-outs only guard against a dead link.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+from mavlink_dialect import mavlink as ml
+from mavlink_dialect import mavutil_connection
+
+PX4_OFFBOARD = (6, 0)
+PX4_HOLD = (4, 3)
+PX4_LAND = (4, 6)
+RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
+                5: "IN_PROGRESS", 6: "CANCELLED"}
+
+
+class GcsError(RuntimeError):
+    pass
+
+
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> list[float]:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+
+
+class GroundStation:
+    def __init__(self, device: str = "udpin:0.0.0.0:14550", source_system: int = 255,
+                 source_component: int = 190, link_timeout_s: float = 30.0) -> None:
+        self.conn = mavutil_connection(device, source_system=source_system, source_component=source_component)
+        self.link_timeout = link_timeout_s
+        self.latest: dict[str, Any] = {}
+        self.statustexts: list[str] = []
+        self.acks: list[Any] = []
+        self.listeners: list[Callable[[Any], None]] = []
+        self.time_boot_ms = 0
+        self.target_system, self.target_component = 1, 1
+
+    # --- receiving -------------------------------------------------------------------------
+
+    @property
+    def t(self) -> float:
+        """The vehicle's clock in seconds (sim time in lockstep)."""
+        return self.time_boot_ms * 1e-3
+
+    def pump(self, timeout_s: float = 0.05) -> int:
+        """Read every pending message (waiting up to timeout_s for the first); returns how many."""
+        n = 0
+        msg = self.conn.recv_match(blocking=True, timeout=timeout_s)
+        while msg is not None:
+            self._on(msg)
+            n += 1
+            msg = self.conn.recv_match(blocking=False)
+        return n
+
+    def _on(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            return
+        if msg.get_srcSystem() == self.target_system and msg.get_srcComponent() == self.target_component:
+            self.latest[kind] = msg
+            tb = getattr(msg, "time_boot_ms", None)
+            if tb is not None and tb > self.time_boot_ms:
+                self.time_boot_ms = tb
+        if kind == "STATUSTEXT":
+            self.statustexts.append(msg.text)
+        elif kind == "COMMAND_ACK":
+            self.acks.append(msg)
+        for fn in self.listeners:
+            fn(msg)
+
+    def wait_heartbeat(self) -> Any:
+        deadline = time.monotonic() + self.link_timeout
+        while time.monotonic() < deadline:
+            self.pump(0.2)
+            hb = self.latest.get("HEARTBEAT")
+            if hb is not None:
+                return hb
+        raise GcsError(f"no HEARTBEAT from {self.target_system}/{self.target_component} "
+                       f"within {self.link_timeout:.0f} s")
+
+    def wait_until(self, condition: Callable[[], bool], sim_timeout_s: float, what: str,
+                   each: Callable[[], None] | None = None) -> None:
+        """Pump until condition() holds; the time-out counts vehicle seconds."""
+        start = self.t
+        wall_deadline = time.monotonic() + self.link_timeout
+        last_t = self.t
+        while not condition():
+            if self.pump(0.05):
+                wall_deadline = time.monotonic() + self.link_timeout
+            if each is not None:
+                each()
+            if self.t - start > sim_timeout_s:
+                raise GcsError(f"timed out after {sim_timeout_s:.0f} s (vehicle time) waiting for {what}")
+            if self.t != last_t:
+                last_t = self.t
+            if time.monotonic() > wall_deadline:
+                raise GcsError(f"link silent for {self.link_timeout:.0f} s while waiting for {what}")
+
+    def wait_sim_time(self, seconds: float, each: Callable[[], None] | None = None) -> None:
+        end = self.t + seconds
+        self.wait_until(lambda: self.t >= end, seconds + 5.0, f"{seconds:.1f} s to pass", each)
+
+    # --- commands --------------------------------------------------------------------------
+
+    def command(self, cmd: int, *params: float, retries: int = 3, ack_timeout_s: float = 1.5) -> int:
+        p = list(params) + [0.0] * (7 - len(params))
+        for attempt in range(retries + 1):
+            self.acks.clear()
+            self.conn.mav.command_long_send(self.target_system, self.target_component, cmd, attempt, *p)
+            deadline = time.monotonic() + ack_timeout_s
+            while time.monotonic() < deadline:
+                self.pump(0.05)
+                for a in self.acks:
+                    if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
+                        return int(a.result)
+        raise GcsError(f"no COMMAND_ACK for command {cmd}")
+
+    def require(self, cmd: int, *params: float, what: str) -> None:
+        result = self.command(cmd, *params)
+        if result != ml.MAV_RESULT_ACCEPTED:
+            reason = self.statustexts[-1] if self.statustexts else ""
+            raise GcsError(f"{what}: {RESULT_NAMES.get(result, result)} {reason}".strip())
+
+    def arm(self) -> None:
+        self.require(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arm")
+
+    def disarm(self) -> None:
+        self.require(ml.MAV_CMD_COMPONENT_ARM_DISARM, 0, what="disarm")
+
+    def set_mode(self, main: int, sub: int) -> None:
+        self.require(ml.MAV_CMD_DO_SET_MODE, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, what="set mode")
+
+    def takeoff(self, altitude_m: float) -> None:
+        self.require(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m, what="takeoff")
+
+    def land(self) -> None:
+        self.require(ml.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, 0, what="land")
+
+    # --- state ----------------------------------------------------------------------------
+
+    @property
+    def armed(self) -> bool:
+        hb = self.latest.get("HEARTBEAT")
+        return bool(hb and hb.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    @property
+    def px4_mode(self) -> tuple[int, int]:
+        hb = self.latest.get("HEARTBEAT")
+        if hb is None:
+            return (0, 0)
+        return ((hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF)
+
+    @property
+    def landed_state(self) -> int:
+        ess = self.latest.get("EXTENDED_SYS_STATE")
+        return int(ess.landed_state) if ess is not None else 0
+
+    def position(self) -> tuple[float, float, float]:
+        p = self.latest.get("LOCAL_POSITION_NED")
+        if p is None:
+            return (math.nan, math.nan, math.nan)
+        return (p.x, p.y, p.z)
+
+    def attitude(self) -> tuple[float, float, float]:
+        a = self.latest.get("ATTITUDE")
+        if a is None:
+            return (math.nan, math.nan, math.nan)
+        return (a.roll, a.pitch, a.yaw)
+
+    # --- offboard ---------------------------------------------------------------------------
+
+    def send_position_target(self, pos: tuple[float, float, float], yaw: float | None = None,
+                             vel: tuple[float, float, float] | None = None,
+                             acc: tuple[float, float, float] | None = None, frame: int = 1) -> None:
+        mask = 0
+        if vel is None:
+            mask |= 8 | 16 | 32
+        if acc is None:
+            mask |= 64 | 128 | 256
+        mask |= 2048  # yaw rate ignored
+        if yaw is None:
+            mask |= 1024
+        v = vel or (0.0, 0.0, 0.0)
+        a = acc or (0.0, 0.0, 0.0)
+        self.conn.mav.set_position_target_local_ned_send(
+            self.time_boot_ms, self.target_system, self.target_component, frame, mask,
+            pos[0], pos[1], pos[2], v[0], v[1], v[2], a[0], a[1], a[2], yaw or 0.0, 0.0)
+
+    def send_attitude_target(self, roll: float, pitch: float, yaw: float) -> None:
+        # body rates and thrust ignored (bits 0-2 and 6): the over-actuated vehicle holds attitude
+        self.conn.mav.set_attitude_target_send(self.time_boot_ms, self.target_system, self.target_component,
+                                               0b01000111, euler_to_quat(roll, pitch, yaw), 0, 0, 0, 0)
+
+    def offboard_stream(self, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float = 20.0
+                        ) -> Callable[[], None]:
+        """A callback for wait_until(): sends setpoint(t) -> (pos, euler|None) each 1/rate of vehicle time."""
+        state = {"next": -1.0}
+
+        def each() -> None:
+            if self.t >= state["next"]:
+                state["next"] = self.t + 1.0 / rate_hz
+                pos, euler = setpoint(self.t)[:2]
+                self.send_position_target(pos, yaw=None if euler is None else euler[2])
+                if euler is not None:
+                    self.send_attitude_target(*euler)
+
+        return each
+
+    def start_offboard(self, setpoint: Callable[[float], tuple[Any, ...]]) -> Callable[[], None]:
+        """Stream, then switch to OFFBOARD (a setpoint must come first, as MAVSDK does)."""
+        each = self.offboard_stream(setpoint)
+        self.wait_sim_time(0.2, each)
+        self.set_mode(*PX4_OFFBOARD)
+        return each
+
+    def close(self) -> None:
+        self.conn.close()

@@ -1,0 +1,142 @@
+"""SIL with real processes and real UDP: a pymavlink ground station flies tri-sil.
+
+The vehicle clock is sim time; every wait below is in vehicle seconds (see GroundStation).
+"""
+
+import math
+import socket
+
+from gcs_tools.client import PX4_HOLD, GroundStation
+from gcs_tools.flight import ensure_airborne, errors, goto, land
+from gcs_tools.recorder import FlightRecord
+from gcs_tools.sil_session import SilSession
+from mavlink_dialect import mavlink as ml
+
+TARGET = (1.0, 1.0, -3.0)
+ATTITUDE = (0.2, 0.1, 0.3)
+SPEED = "4"  # lockstep at 4x wall time: fast, yet the client's 20 Hz stream never starves
+
+
+def hold_and_measure(gs: GroundStation, seconds: float, each=None) -> tuple[float, float]:
+    """Keep streaming the target for `seconds` and return the worst errors seen."""
+    stream = gs.offboard_stream(lambda t: (TARGET, ATTITUDE))
+    worst = [0.0, 0.0]
+
+    def tick():
+        stream()
+        if each is not None:
+            each()
+        e_pos, e_att = errors(gs, TARGET, ATTITUDE)
+        worst[0] = max(worst[0], e_pos)
+        worst[1] = max(worst[1], e_att)
+
+    gs.wait_sim_time(seconds, tick)
+    return worst[0], worst[1]
+
+
+def test_offboard_position_and_attitude_then_land(tmp_path):
+    with SilSession(speed=SPEED, seed=3, tlog=tmp_path / "flight.tlog") as (sil, gs):
+        ensure_airborne(gs, 3.0)
+        assert gs.px4_mode == PX4_HOLD
+        goto(gs, TARGET, ATTITUDE, timeout_s=40)
+        e_pos, e_att = hold_and_measure(gs, 5.0)
+        assert e_pos < 0.05 and e_att < 0.02, (e_pos, e_att)
+        sat = gs.latest["TRI_ALLOCATION_STATUS"]
+        assert sat.feasible == 1
+        land(gs)
+        assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND and not gs.armed
+        assert sil.alive()
+    assert (tmp_path / "flight.tlog").stat().st_size > 10_000
+
+
+def test_disturbance_rejected_with_ndob(tmp_path):
+    """Eq. (40) on from t = 0 of the sim (windows are in sim time); the NDOB must hold the pose."""
+    args = ["--disturbance-window", "0", "1000", "--ndob", "on"]
+    with SilSession(speed=SPEED, seed=4, extra_args=args) as (sil, gs):
+        ensure_airborne(gs, 3.0)
+        goto(gs, TARGET, ATTITUDE, timeout_s=40)
+        status = gs.latest.get("TRI_SIM_STATUS")
+        assert status is not None and status.disturbance_active == 1
+        d_hat = gs.latest["TRI_DISTURBANCE_ESTIMATE"].d
+        assert abs(d_hat[3] - 1.7) < 0.1 and abs(d_hat[4] - 2.5) < 0.1, d_hat  # constant parts of eq. 40
+        e_pos, e_att = hold_and_measure(gs, 5.0)
+        assert e_pos < 0.05 and e_att < 0.02, (e_pos, e_att)
+        land(gs)
+
+
+def test_garbage_and_nan_setpoints_change_nothing():
+    with SilSession(speed=SPEED, seed=5) as (sil, gs):
+        ensure_airborne(gs, 3.0)
+        goto(gs, TARGET, ATTITUDE, timeout_s=40)
+        # garbage datagrams to the autopilot's port, from another socket
+        ap_addr = next(iter(gs.conn.clients))  # pymavlink udpin learns the autopilot address
+        junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        rejected_before = gs.latest["SYS_STATUS"].errors_count1
+        bad_before = gs.latest["SYS_STATUS"].errors_comm
+        gs.statustexts.clear()
+        sent = {"n": 0}
+
+        def attack():
+            if sent["n"] < 200:
+                sent["n"] += 1
+                junk.sendto(bytes([0xFD, 9, 0, 0, 0, 1, 1, 84, 0, 0]) + b"\x00" * 7 + b"\xff\xff", ap_addr)
+                junk.sendto(b"\x55" * 40, ap_addr)
+                # NaN setpoints through the real client
+                gs.send_position_target((math.nan, 1.0, -3.0))
+                gs.conn.mav.set_attitude_target_send(0, 1, 1, 0b01000111, [math.nan, 0, 0, 0], 0, 0, 0, 0)
+                gs.send_position_target((1.0, 1.0, 1e9))
+
+        try:
+            e_pos, e_att = hold_and_measure(gs, 5.0, attack)
+        finally:
+            junk.close()
+        assert e_pos < 0.05 and e_att < 0.02
+        gs.wait_sim_time(1.5)
+        status = gs.latest["SYS_STATUS"]
+        assert status.errors_count1 - rejected_before >= 400  # every bad setpoint counted
+        assert status.errors_comm > bad_before  # malformed frames counted
+        assert any("refused" in s for s in gs.statustexts)
+        assert sil.alive()
+        land(gs)
+
+
+def test_commands_in_wrong_state_are_refused():
+    with SilSession(speed=SPEED, seed=6) as (sil, gs):
+        gs.wait_heartbeat()
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10, "telemetry")
+        assert gs.command(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 3.0) \
+            == ml.MAV_RESULT_TEMPORARILY_REJECTED  # not armed
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ml.MAV_RESULT_DENIED  # no setpoints yet
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 4, 4) == ml.MAV_RESULT_UNSUPPORTED  # mission: not yet
+        assert gs.command(ml.MAV_CMD_DO_FENCE_ENABLE, 1) == ml.MAV_RESULT_UNSUPPORTED
+        assert gs.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 7) == ml.MAV_RESULT_DENIED
+        assert any("arm first" in s for s in gs.statustexts)
+        assert not gs.armed and sil.alive()
+
+
+def sample_trajectory(seed: int, tmp_path) -> list[tuple]:
+    """Take off and hold; return per-tick positions and attitudes from the take-off on."""
+    rec = FlightRecord()
+    with SilSession(speed=SPEED, seed=seed) as (sil, gs):
+        gs.listeners.append(rec.on_message)
+        gs.wait_heartbeat()
+        for name in ("LOCAL_POSITION_NED", "ATTITUDE"):  # every tick, so the alignment is exact
+            msg_id = getattr(ml, f"MAVLINK_MSG_ID_{name}")
+            assert gs.command(ml.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 4000) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10, "telemetry")
+        ensure_airborne(gs, 2.0)
+        gs.wait_sim_time(3.0)
+    # align on the first sample that left the ground: the flight before it is the vehicle at rest
+    rest_z = rec.pos[0][2]
+    k = next(i for i, p in enumerate(rec.pos) if p[2] < rest_z - 1e-6)
+    t0 = rec.t_pos[k]
+    atts = dict(zip(rec.t_att, rec.att, strict=True))
+    return [(round(t - t0, 3), p, atts.get(t)) for t, p in zip(rec.t_pos[k:], rec.pos[k:], strict=True)]
+
+
+def test_same_seed_gives_identical_telemetry(tmp_path):
+    a = sample_trajectory(11, tmp_path)
+    b = sample_trajectory(11, tmp_path)
+    n = min(len(a), len(b))
+    assert n > 1000  # over 4 s of per-tick samples
+    assert a[:n] == b[:n]
