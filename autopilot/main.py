@@ -67,6 +67,7 @@ class Runner:
         self.ap, self.sim, self.quiet = ap, sim, quiet
         self.stop = False
         self.ticks = 0
+        self.resent = 0
 
     def _answer(self, time_usec: int, lockstep: bool) -> None:
         self.sim.send(self.ap.actuator_message(time_usec, lockstep))
@@ -76,9 +77,16 @@ class Runner:
 
     def run_lockstep(self) -> None:
         self.sim.set_timeout(0.5)
+        last_stamp = -1
         while not self.stop:
             for msg in self.sim.receive():
                 if self.ap.on_sim_message(msg):
+                    if int(msg.time_usec) == last_stamp:
+                        # the simulator re-sent a tick it got no answer to: answer again, don't step
+                        self.sim.send(self.ap.actuator_message(last_stamp, lockstep=True))
+                        self.resent += 1
+                        continue
+                    last_stamp = int(msg.time_usec)
                     t0 = time.perf_counter()
                     self.ap.tick(int(msg.time_usec))
                     self._answer(int(msg.time_usec), lockstep=True)
@@ -146,7 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     rc = 0
     stats = None
     try:
-        stats = runner.run_realtime() if args.realtime else runner.run_lockstep()
+        if args.realtime:
+            stats = runner.run_realtime()
+        else:
+            runner.run_lockstep()
     except SimLinkError as e:
         print(f"tri-autopilot: {e}", file=sys.stderr)
         rc = 0 if runner.stop else 1

@@ -7,7 +7,9 @@ streams are paced by that clock too. Wall-clock time-outs only guard against a d
 
 from __future__ import annotations
 
+import contextlib
 import math
+import socket
 import time
 from collections.abc import Callable
 from typing import Any
@@ -38,6 +40,10 @@ class GroundStation:
     def __init__(self, device: str = "udpin:0.0.0.0:14550", source_system: int = 255,
                  source_component: int = 190, link_timeout_s: float = 30.0) -> None:
         self.conn = mavutil_connection(device, source_system=source_system, source_component=source_component)
+        port = getattr(self.conn, "port", None)
+        if isinstance(port, socket.socket):  # telemetry at loop rate in lockstep bursts: a deep buffer
+            with contextlib.suppress(OSError):
+                port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         self.link_timeout = link_timeout_s
         self.latest: dict[str, Any] = {}
         self.statustexts: list[str] = []

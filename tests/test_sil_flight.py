@@ -114,29 +114,44 @@ def test_commands_in_wrong_state_are_refused():
         assert not gs.armed and sil.alive()
 
 
-def sample_trajectory(seed: int, tmp_path) -> list[tuple]:
-    """Take off and hold; return per-tick positions and attitudes from the take-off on."""
+def sample_trajectory(seed: int) -> tuple[float, dict[int, tuple]]:
+    """Take off and hold; per-tick (position, attitude) keyed by vehicle time in ms, and the
+    time of the first sample that left the ground."""
     rec = FlightRecord()
     with SilSession(speed=SPEED, seed=seed) as (sil, gs):
         gs.listeners.append(rec.on_message)
         gs.wait_heartbeat()
-        for name in ("LOCAL_POSITION_NED", "ATTITUDE"):  # every tick, so the alignment is exact
+        for name in ("LOCAL_POSITION_NED", "ATTITUDE"):  # every tick, so samples line up exactly
             msg_id = getattr(ml, f"MAVLINK_MSG_ID_{name}")
             assert gs.command(ml.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 4000) == ml.MAV_RESULT_ACCEPTED
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10, "telemetry")
         ensure_airborne(gs, 2.0)
         gs.wait_sim_time(3.0)
-    # align on the first sample that left the ground: the flight before it is the vehicle at rest
     rest_z = rec.pos[0][2]
-    k = next(i for i, p in enumerate(rec.pos) if p[2] < rest_z - 1e-6)
-    t0 = rec.t_pos[k]
-    atts = dict(zip(rec.t_att, rec.att, strict=True))
-    return [(round(t - t0, 3), p, atts.get(t)) for t, p in zip(rec.t_pos[k:], rec.pos[k:], strict=True)]
+    t_off = next(t for t, p in zip(rec.t_pos, rec.pos, strict=True) if p[2] < rest_z - 1e-6)
+    atts = {round(t * 1000): a for t, a in zip(rec.t_att, rec.att, strict=True)}
+    samples = {round(t * 1000): (p, atts.get(round(t * 1000)))
+               for t, p in zip(rec.t_pos, rec.pos, strict=True) if t >= t_off}
+    return t_off, samples
 
 
-def test_same_seed_gives_identical_telemetry(tmp_path):
-    a = sample_trajectory(11, tmp_path)
-    b = sample_trajectory(11, tmp_path)
-    n = min(len(a), len(b))
-    assert n > 1000  # over 4 s of per-tick samples
-    assert a[:n] == b[:n]
+def test_same_seed_gives_identical_telemetry():
+    """Lockstep is deterministic: with one seed the flight is bit-identical.
+
+    A wall-clock client cannot put its commands on the same tick twice, so the runs are
+    compared from the take-off on (before it the vehicle rests, armed, with motors stopped:
+    the same state whatever the delay). UDP on loopback may drop a sample under load, so the
+    comparison is over the samples both runs received, aligned on the take-off tick.
+    """
+    t_a, a = sample_trajectory(11)
+    t_b, b = sample_trajectory(11)
+    base = round((t_b - t_a) * 1000)
+
+    def matches(shift_ms: int) -> int:
+        return sum(1 for k, v in a.items() if b.get(k + shift_ms) == v)
+
+    # a dropped first sample would misplace the take-off by a tick: try the neighbours too
+    shift = max((base + 4 * j for j in range(-3, 4)), key=matches)
+    common = [k for k in a if k + shift in b]
+    assert len(common) > 1000  # over 4 s of per-tick samples in both runs
+    assert all(a[k] == b[k + shift] for k in common)

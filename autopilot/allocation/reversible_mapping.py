@@ -9,8 +9,11 @@
    reached in finitely many steps when U is feasible with some margin) — this is the
    "redistribution" the paper leaves to future work.
 4. If no feasible point was found, project onto S itself and report the wrench achieved.
-Tilts keep their last value when an arm's thrust is below ``low_thrust_N`` (the angles of a
-zero vector are undefined). Never returns NaN: non-finite requests yield zero wrench.
+The angles of a zero thrust vector are undefined, so an arm below ``low_thrust_N`` counts as
+infeasible too: the null-space search first tries to lift it (on this airframe "every arm
+pushes outward" is a null-space direction, so it usually can); only if that fails does the
+arm keep its last tilts, and the result is reported as not exact.
+Never returns NaN: non-finite requests yield zero wrench.
 All per-step math is plain floats; numpy is used only at construction.
 """
 
@@ -76,6 +79,26 @@ class ReversibleMappingAllocator:
 
     @staticmethod
     def _project_arm(
+        ca: float, cb: float, c0: float, radius: float, c0_min: float, r_min: float = 0.0
+    ) -> tuple[float, float, float]:
+        """Projection onto the half ball { |c| <= radius, c_0 >= c0_min }, then out of the small
+        ball |c| < r_min (non-convex: a nearest point with c_0 kept, not a convex projection)."""
+        ca, cb, c0 = ReversibleMappingAllocator._project_half_ball(ca, cb, c0, radius, c0_min)
+        if r_min > 0.0:
+            n2 = ca * ca + cb * cb + c0 * c0
+            if n2 < r_min * r_min:
+                # lift along the tilt (c_alpha, c_beta) plane only: c_0 is fixed by Z, L, M on this
+                # geometry, while the null space of B moves the tilt components freely
+                h_need = math.sqrt(r_min * r_min - c0 * c0)
+                hn = math.hypot(ca, cb)
+                if hn == 0.0:
+                    return h_need, 0.0, c0
+                k = h_need / hn
+                return ca * k, cb * k, c0
+        return ca, cb, c0
+
+    @staticmethod
+    def _project_half_ball(
         ca: float, cb: float, c0: float, radius: float, c0_min: float
     ) -> tuple[float, float, float]:
         """Euclidean projection onto the half ball { |c| <= radius, c_0 >= c0_min }."""
@@ -94,27 +117,30 @@ class ReversibleMappingAllocator:
             ca, cb = ca * s, cb * s
         return ca, cb, c0_min
 
-    def _feasible(self, c: list[float], radius: float, c0_min: float) -> bool:
+    def _feasible(self, c: list[float], radius: float, c0_min: float, r_min: float = 0.0) -> bool:
         r2 = radius * radius
+        rmin2 = r_min * r_min
         for i in range(self.n_arms):
             ca, cb, c0 = c[3 * i], c[3 * i + 1], c[3 * i + 2]
-            if c0 < c0_min or ca * ca + cb * cb + c0 * c0 > r2:
+            n2 = ca * ca + cb * cb + c0 * c0
+            if c0 < c0_min or n2 > r2 or n2 < rmin2:
                 return False
         return True
 
-    def _null_space_search(self, c0v: list[float]) -> tuple[list[float], int, bool]:
+    def _null_space_search(self, c0v: list[float], r_min: float) -> tuple[list[float], int, bool]:
         radius = self.f_max * SHRINK
         nr = self._null_rows
         ncols = self._null_cols
         c = c0v
         for it in range(1, self.max_iterations + 1):
-            p = []
+            p: list[float] = []
             for i in range(self.n_arms):
-                p.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], radius, C0_MARGIN_N))
+                p.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], radius, C0_MARGIN_N,
+                                           2.0 * r_min))  # aim well above the bound: the affine step pulls back
             diff = [pi - ci for pi, ci in zip(p, c0v, strict=True)]
             z = [sum(map(mul, col, diff)) for col in ncols]
             c = [c0 + sum(map(mul, row, z)) for c0, row in zip(c0v, nr, strict=True)]
-            if self._feasible(c, self.f_max, 0.0):
+            if self._feasible(c, self.f_max, 0.0, r_min):
                 return c, it, True
         return c, self.max_iterations, False
 
@@ -129,10 +155,14 @@ class ReversibleMappingAllocator:
         c = [a * u0 + b * u1 + c_ * u2 + d * u3 + e * u4 + f * u5 for a, b, c_, d, e, f in self._pinv_rows]
         iterations = 0
         exact = True
-        if not self._feasible(c, self.f_max, 0.0):
-            c, iterations, exact = self._null_space_search(c)
+        # lift near-zero arms only while the vehicle is carried by the others: at an all-zero
+        # request (free fall, idle) every arm keeps its tilts instead of swinging outwards
+        carried = max(c[3 * i] ** 2 + c[3 * i + 1] ** 2 + c[3 * i + 2] ** 2 for i in range(self.n_arms))
+        r_min = self.low_thrust if carried >= (3.0 * self.low_thrust) ** 2 else 0.0
+        if not self._feasible(c, self.f_max, 0.0, r_min):
+            c, iterations, exact = self._null_space_search(c, r_min)
             if not exact:
-                projected = []
+                projected: list[float] = []
                 for i in range(self.n_arms):
                     projected.extend(self._project_arm(c[3 * i], c[3 * i + 1], c[3 * i + 2], self.f_max, 0.0))
                 c = projected
@@ -144,6 +174,7 @@ class ReversibleMappingAllocator:
             f, alpha, beta = theta_inverse(c[3 * i], c[3 * i + 1], c[3 * i + 2])
             if f < self.low_thrust:
                 alpha, beta = self._last_tilts[i]
+                exact = False
             f = min(f, self.f_max)
             alpha = min(max(alpha, self.tilt_min), self.tilt_max)
             beta = min(max(beta, self.tilt_min), self.tilt_max)

@@ -28,7 +28,7 @@ class GcsLink:
         self.rx_bad = 0
         self.tx_frames = 0
 
-    def _log(self, data: bytes) -> None:
+    def _log(self, data: bytes | bytearray) -> None:
         if self.tlog is not None:
             self.tlog.write(struct.pack(">Q", self.clock_us) + data)
 

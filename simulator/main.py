@@ -1,0 +1,151 @@
+"""``tri-sim``: the physics process. Listens for one autopilot on TCP and runs the sim loop.
+
+    tri-sim [--airframe NAME_OR_PATH] [--host 127.0.0.1] [--port 4560] [--port-file PATH]
+            [--speed 1|N|max] [--realtime] [--seed INT] [--initial-position N E D]
+            [--disturbance-window START END]... [--duration SECONDS] [--quiet]
+
+stdout carries exactly one line, ``tri-sim: listening on tcp:HOST:PORT``; everything else
+(connections, faults, the exit summary) goes to stderr. SIGINT / SIGTERM stop the loop,
+close the sockets, print the summary and exit 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from collections.abc import Sequence
+from types import FrameType
+
+from airframes import AirframeError, load_airframe
+from simulator.lockstep import SimLoop, timing_from_airframe
+from simulator.sim_link import SimLink, TcpServerTransport, write_port_file
+from simulator.vehicle import Vehicle
+
+
+def _speed(text: str) -> float | None:
+    if text.strip().lower() == "max":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0 or 'max', got {text!r}") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0 or 'max', got {text!r}")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tri-sim", description="Physics simulator for tilting tri-rotors (SIL).")
+    p.add_argument("--airframe", default="tilt_tri_2dof", help="airframe name or YAML path")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=4560, help="TCP port; 0 = ephemeral")
+    p.add_argument("--port-file", help="write the listening port number to this file")
+    p.add_argument("--speed", type=_speed, default=1.0, help="lockstep pacing: 1 (real time), N, or max")
+    p.add_argument("--realtime", action="store_true", help="free-running on the wall clock, no lockstep")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--initial-position",
+        nargs=3,
+        type=_finite,
+        metavar=("N", "E", "D"),
+        help="initial CG position NED in m (default: resting on the ground at the origin)",
+    )
+    p.add_argument(
+        "--disturbance-window",
+        nargs=2,
+        type=_finite,
+        action="append",
+        default=[],
+        metavar=("START", "END"),
+        help="sim seconds during which the airframe's disturbance profile acts (repeatable)",
+    )
+    p.add_argument("--duration", type=_finite, help="stop after this much sim time, s")
+    p.add_argument("--linear-drag", type=_finite, default=0.0, help="wind drag coefficient, N per m/s")
+    p.add_argument(
+        "--resend-timeout",
+        type=_finite,
+        default=1.0,
+        help="lockstep: wall seconds without an answer before HIL_SENSOR is sent again",
+    )
+    p.add_argument("--quiet", action="store_true", help="log only errors and the exit summary")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(f"tri-sim: {msg}", file=sys.stderr, flush=True)
+
+    def fail(msg: str) -> int:
+        print(f"tri-sim: error: {msg}", file=sys.stderr, flush=True)
+        return 2
+
+    try:
+        airframe = load_airframe(args.airframe)
+        timing_from_airframe(airframe.autopilot.loop_rate_hz, airframe.simulation.physics_rate_hz)
+        windows = [(a, b) for a, b in args.disturbance_window]
+        vehicle = Vehicle(
+            airframe,
+            seed=args.seed,
+            initial_position_ned=tuple(args.initial_position) if args.initial_position else None,
+            extra_disturbance_windows_s=windows,
+            linear_drag_n_per_m_s=args.linear_drag,
+        )
+    except (AirframeError, ValueError) as e:
+        return fail(str(e))
+    if args.resend_timeout <= 0.0:
+        return fail("--resend-timeout must be > 0")
+
+    try:
+        transport = TcpServerTransport(args.host, args.port, log)
+    except OSError as e:
+        return fail(f"cannot listen on {args.host}:{args.port}: {e}")
+    link = SimLink(transport)
+    loop = SimLoop(
+        vehicle,
+        link,
+        speed=args.speed,
+        realtime=args.realtime,
+        duration_s=args.duration,
+        resend_timeout_s=args.resend_timeout,
+        log=log,
+    )
+
+    def request_stop(signum: int, _frame: FrameType | None) -> None:
+        loop.stop_requested = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+
+    try:
+        if args.port_file:
+            write_port_file(args.port_file, transport.port)
+        print(f"tri-sim: listening on {transport.description}", flush=True)
+        log(
+            f"airframe {airframe.name}, control period {loop.period_us} us, {loop.substeps} physics substeps, "
+            f"{'real time' if args.realtime else 'lockstep'}"
+            + ("" if args.realtime else f", speed {'max' if args.speed is None else args.speed}")
+        )
+        loop.run()
+    finally:
+        link.close()
+        print(loop.summary(), file=sys.stderr, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

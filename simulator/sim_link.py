@@ -1,0 +1,193 @@
+"""The simulator's side of the sim link: a byte transport plus MAVLink framing.
+
+``SimTransport`` is the one small interface a transport implements (TCP server here; UDP or
+zenoh later): wait for a peer, send bytes, receive bytes with a timeout, close. ``SimLink``
+frames MAVLink 2 on top of any transport with the dialect's parser, drops and counts
+malformed frames, and never raises on input.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import socket
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
+
+from mavlink_dialect import new_mav
+
+SIM_SYSTEM_ID = 1
+SIM_COMPONENT_ID = 25
+
+Log = Callable[[str], None]
+
+
+class SimTransport(Protocol):
+    description: str  # e.g. "tcp:127.0.0.1:4560"
+
+    @property
+    def connected(self) -> bool: ...
+
+    def wait_for_peer(self, timeout_s: float) -> bool:
+        """True once a peer is connected (returns at once if one is); False on timeout."""
+        ...
+
+    def send(self, data: bytes) -> bool:
+        """Send all of ``data``; False (and disconnected) if the peer is gone."""
+        ...
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        """Bytes received within ``timeout_s`` (b"" if none); None if the peer is gone."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class TcpServerTransport:
+    """Listens on host:port (0 = ephemeral) and serves one peer at a time, as PX4's TCP 4560."""
+
+    def __init__(self, host: str, port: int, log: Log) -> None:
+        self._log = log
+        self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self._listener.bind((host, port))
+        self._listener.listen(1)
+        self.host, self.port = self._listener.getsockname()[:2]
+        self.description = f"tcp:{self.host}:{self.port}"
+        self._peer: socket.socket | None = None
+
+    @property
+    def connected(self) -> bool:
+        return self._peer is not None
+
+    def wait_for_peer(self, timeout_s: float) -> bool:
+        if self._peer is not None:
+            return True
+        ready, _, _ = select.select([self._listener], [], [], max(0.0, timeout_s))
+        if not ready:
+            return False
+        conn, addr = self._listener.accept()
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        conn.setblocking(True)
+        self._peer = conn
+        self._log(f"autopilot connected from {addr[0]}:{addr[1]}")
+        return True
+
+    def _drop(self, why: str) -> None:
+        if self._peer is not None:
+            try:
+                self._peer.close()
+            finally:
+                self._peer = None
+            self._log(f"autopilot disconnected ({why}); state frozen, waiting for a new connection")
+
+    def _refuse_extra_peers(self) -> None:
+        ready, _, _ = select.select([self._listener], [], [], 0.0)
+        if ready:
+            conn, addr = self._listener.accept()
+            conn.close()
+            self._log(f"refused a second connection from {addr[0]}:{addr[1]} (one autopilot at a time)")
+
+    def send(self, data: bytes) -> bool:
+        if self._peer is None:
+            return False
+        try:
+            self._peer.sendall(data)
+            return True
+        except OSError as e:
+            self._drop(str(e) or type(e).__name__)
+            return False
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        peer = self._peer
+        if peer is None:
+            return None
+        ready, _, _ = select.select([peer, self._listener], [], [], max(0.0, timeout_s))
+        if self._listener in ready:
+            self._refuse_extra_peers()
+        if peer not in ready:
+            return b""
+        try:
+            data = peer.recv(65536)
+        except OSError as e:
+            self._drop(str(e) or type(e).__name__)
+            return None
+        if not data:
+            self._drop("closed by peer")
+            return None
+        return data
+
+    def close(self) -> None:
+        if self._peer is not None:
+            try:
+                self._peer.close()
+            finally:
+                self._peer = None
+        self._listener.close()
+
+
+class SimLink:
+    """MAVLink 2 framing over a SimTransport; source ids 1/25."""
+
+    def __init__(self, transport: SimTransport) -> None:
+        self.transport = transport
+        self._tx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+        self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+        self.bad_frames = 0
+        self.frames_received = 0
+
+    @property
+    def connected(self) -> bool:
+        return self.transport.connected
+
+    def wait_for_peer(self, timeout_s: float) -> bool:
+        was = self.transport.connected
+        ok = self.transport.wait_for_peer(timeout_s)
+        if ok and not was:
+            # a new peer: forget any half frame of the old one
+            self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+        return ok
+
+    def pack(self, msg: Any) -> bytes:
+        return bytes(msg.pack(self._tx))
+
+    def send_frames(self, frames: Sequence[bytes]) -> bool:
+        return self.transport.send(b"".join(frames))
+
+    def receive(self, timeout_s: float) -> list[Any] | None:
+        """Decoded messages (possibly none) within ``timeout_s``; None if the peer is gone.
+
+        Bad CRCs, unknown ids and garbage come back from the robust parser as BAD_DATA /
+        UNKNOWN pseudo-messages: they are counted and dropped here.
+        """
+        data = self.transport.recv(timeout_s)
+        if data is None:
+            return None
+        if not data:
+            return []
+        try:
+            msgs = self._rx.parse_buffer(data) or []
+        except Exception:  # the parser must never take the loop down; resynchronise from scratch
+            self.bad_frames += 1
+            self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+            return []
+        good = []
+        for m in msgs:
+            kind = m.get_type()
+            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+                self.bad_frames += 1
+            else:
+                good.append(m)
+        self.frames_received += len(good)
+        return good
+
+    def close(self) -> None:
+        self.transport.close()
+
+
+def write_port_file(path: str, port: int) -> None:
+    """Write the port atomically, so a reader never sees a partial number."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as f:
+        f.write(f"{port}\n")
+    os.replace(tmp, path)

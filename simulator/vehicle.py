@@ -1,0 +1,255 @@
+"""The simulated vehicle: actuators, rotor kinematics, environment and rigid body composed.
+
+``Vehicle(airframe, seed, initial_position_ned)`` builds everything from the airframe file.
+Per control period the sim link calls :meth:`apply_controls` with the 16 channels of
+HIL_ACTUATOR_CONTROLS, then :meth:`step` once per physics substep. One step:
+
+1. the body wrench from the actuator state at the start of the step (held over the step),
+   plus the disturbance profile and wind drag at the step's start time;
+2. the actuators advance by dt;
+3. the rigid body advances by dt (RK4), unless the ground holds it.
+
+:meth:`snapshot` returns an immutable :class:`VehicleRecord` of the truth for the sim link.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+from airframes.schema import Airframe
+from simulator.actuators import MotorBank, ServoBank
+from simulator.environment import ZERO6, Accel6, Disturbance, GroundContact, Wind
+from simulator.rigid_body import Quat, RigidBody, RigidBodyState, Vec3, rotate_body_to_ned, rotate_ned_to_body
+from simulator.rotor_kinematics import MAX_FAST_JOINTS, RotorKinematics, Wrench
+from simulator.sensors import Sensors
+
+NAN = float("nan")
+
+
+class VehicleRecord(NamedTuple):
+    """Truth at one instant. Per-arm tuples are indexed by rotor; tilt_a/b = first/second joint
+    (NaN where an arm has no such joint). Units: SI, rad, NED / body FRD as named."""
+
+    time_s: float
+    p_ned: Vec3
+    v_ned: Vec3
+    q: Quat  # body FRD -> NED, (w, x, y, z)
+    omega_frd: Vec3
+    specific_force_frd: Vec3  # what an ideal accelerometer reads, m/s^2
+    accel_ned: Vec3  # d v_ned / dt, m/s^2
+    on_ground: bool
+    rotor_speed_cmd: tuple[float, ...]  # rad/s, as commanded (before any efficiency fault)
+    rotor_speed: tuple[float, ...]  # rad/s
+    thrust_cmd: tuple[float, ...]  # N, n_prop k_f w_cmd^2
+    thrust: tuple[float, ...]  # N, n_prop k_f w^2
+    tilt_a_cmd: tuple[float, ...]
+    tilt_a: tuple[float, ...]
+    tilt_b_cmd: tuple[float, ...]
+    tilt_b: tuple[float, ...]
+    wrench_body: Wrench  # rotors only, N and N m about the CG
+    disturbance_active: bool
+    disturbance: Accel6  # applied, m/s^2 on u v w then rad/s^2 on p q r
+
+
+class Vehicle:
+    def __init__(
+        self,
+        airframe: Airframe,
+        seed: int = 0,
+        initial_position_ned: Vec3 | None = None,
+        *,
+        extra_disturbance_windows_s: Sequence[tuple[float, float]] = (),
+        linear_drag_n_per_m_s: float = 0.0,
+    ) -> None:
+        self.airframe = airframe
+        v = airframe.vehicle
+        self.mass = v.mass_kg
+        self.inertia = v.inertia_kgm2
+        self.gravity = v.gravity_mps2
+        self.physics_dt = 1.0 / airframe.simulation.physics_rate_hz
+        self.n_arms = len(airframe.rotors)
+        if any(len(r.tilt_joints) > MAX_FAST_JOINTS for r in airframe.rotors):
+            raise ValueError(f"the simulator models at most {MAX_FAST_JOINTS} tilt joints per arm")
+
+        self.kinematics = RotorKinematics(airframe)
+        self.motors = MotorBank(airframe.motor, self.n_arms)
+        # servo slot 2*arm + j is joint j of arm; the slot layout is what wrench_flat reads
+        active = tuple(2 * i + j for i, r in enumerate(airframe.rotors) for j in range(len(r.tilt_joints)))
+        self.servos = ServoBank(airframe.servo, MAX_FAST_JOINTS * self.n_arms, self.physics_dt, active)
+        self._has_joint = tuple(s in active for s in range(MAX_FAST_JOINTS * self.n_arms))
+
+        self._motor_channels: list[tuple[int, int]] = []  # (channel, motor)
+        self._servo_channels: list[tuple[int, int]] = []  # (channel, servo slot)
+        for out in airframe.outputs:
+            if out.kind == "motor":
+                self._motor_channels.append((out.channel, out.rotor))
+            else:
+                names = [j.name for j in airframe.rotors[out.rotor].tilt_joints]
+                self._servo_channels.append((out.channel, 2 * out.rotor + names.index(out.kind)))
+        self.servo_slot_of_channel = dict(self._servo_channels)
+
+        sim = airframe.simulation
+        self.disturbance = Disturbance(
+            sim.disturbance_profile, list(sim.disturbance_windows_s) + list(extra_disturbance_windows_s)
+        )
+        self.wind = Wind(linear_drag_n_per_m_s)
+        self.ground = GroundContact(v.gear_height_m, v.gravity_mps2, v.mass_kg)
+        self.sensors = Sensors(sim.sensor_noise, seed)
+
+        self.body = RigidBody(v.mass_kg, v.inertia_kgm2)
+        self._thrusts = [0.0] * self.n_arms
+        self._speeds = self.motors.speed  # the banks' lists, updated in place
+        self._angles = self.servos.angle
+        self._wrench_flat = self.kinematics.wrench_flat
+        self.time_s = 0.0
+        self.armed = False
+        self.reset(initial_position_ned)
+
+    # --- set-up ----------------------------------------------------------------------------
+
+    def reset(self, initial_position_ned: Vec3 | None = None, q: Quat = (1.0, 0.0, 0.0, 0.0)) -> None:
+        """Place the vehicle at rest; default: on the ground at the origin."""
+        z_rest = self.ground.z_rest
+        p = (0.0, 0.0, z_rest) if initial_position_ned is None else tuple(float(c) for c in initial_position_ned)
+        self.body.set_state(RigidBodyState((p[0], p[1], p[2]), (0.0, 0.0, 0.0), q, (0.0, 0.0, 0.0)))
+        self.ground.on_ground = False
+        if self.body.pz >= z_rest:
+            self.ground.place(self.body)
+
+    def set_hover_speed(self, speed_rad_s: float) -> None:
+        """Start every motor at ``speed_rad_s`` with that setpoint (tests and scenarios in the air)."""
+        for i in range(self.n_arms):
+            self.motors.set_speed(i, speed_rad_s)
+            self.motors.setpoint[i] = speed_rad_s
+
+    # --- inputs ----------------------------------------------------------------------------
+
+    def apply_controls(self, controls16: Sequence[float], armed: bool) -> None:
+        """HIL_ACTUATOR_CONTROLS channels; disarmed, every motor setpoint is 0 (servos still follow)."""
+        self.armed = bool(armed)
+        motors = self.motors
+        for ch, i in self._motor_channels:
+            motors.command(i, controls16[ch] if armed else 0.0)
+        servos = self.servos
+        for ch, slot in self._servo_channels:
+            servos.command(slot, controls16[ch])
+
+    def set_motor_efficiency(self, rotor: int, efficiency: float) -> None:
+        self.motors.set_efficiency(rotor, efficiency)
+
+    def set_servo_stuck(self, channel: int, stuck: bool) -> None:
+        self.servos.stuck[self.servo_slot_of_channel[channel]] = bool(stuck)
+
+    def clear_faults(self) -> None:
+        for i in range(self.n_arms):
+            self.motors.set_efficiency(i, 1.0)
+        for slot in range(self.servos.n):
+            self.servos.stuck[slot] = False
+        self.wind.set_wind((0.0, 0.0, 0.0))
+        self.disturbance.switched_on = False
+
+    # --- dynamics --------------------------------------------------------------------------
+
+    def step(self, dt: float) -> None:
+        """Advance actuators and body by ``dt`` s (the airframe's physics step)."""
+        fx, fy, fz, mx, my, mz = self._wrench_flat(self._speeds, self._angles, self._thrusts)
+        dist = self.disturbance
+        if dist.switched_on or dist.windows_s:
+            d = dist.accel(self.time_s)
+            if d is not ZERO6:
+                m = self.mass
+                ix, iy, iz = self.inertia
+                fx += m * d[0]
+                fy += m * d[1]
+                fz += m * d[2]
+                mx += ix * d[3]
+                my += iy * d[4]
+                mz += iz * d[5]
+        body = self.body
+        g = self.gravity
+        if self.wind.drag:
+            im = 1.0 / self.mass
+            wx, wy, wz = self.wind.force_ned(body.vx, body.vy, body.vz)
+            ax, ay, az = wx * im, wy * im, wz * im + g
+        else:
+            ax = ay = 0.0
+            az = g
+        self.motors.step(dt)
+        self.servos.step(dt)
+        if self.ground.on_ground:
+            qw, qx, qy, qz = body.qw, body.qx, body.qy, body.qz
+            f_down = 2.0 * (qx * qz - qw * qy) * fx + 2.0 * (qy * qz + qw * qx) * fy
+            f_down += (1.0 - 2.0 * (qx * qx + qy * qy)) * fz + self.mass * (az - g)
+            if self.ground.holds(-f_down):
+                self.time_s += dt
+                return
+        body.step(dt, fx, fy, fz, mx, my, mz, ax, ay, az)
+        self.ground.settle(body)
+        self.time_s += dt
+
+    # --- outputs ---------------------------------------------------------------------------
+
+    def snapshot(self) -> VehicleRecord:
+        """Truth now; the forces are those the next step will apply."""
+        t = self.time_s
+        rotor_wrench = self._wrench_flat(self._speeds, self._angles, self._thrusts)
+        d = self.disturbance.accel(t)
+        b = self.body
+        q = b.q
+        g = self.gravity
+        if self.ground.on_ground:
+            accel_ned: Vec3 = (0.0, 0.0, 0.0)
+        else:
+            m = self.mass
+            f_body = (rotor_wrench[0] + m * d[0], rotor_wrench[1] + m * d[1], rotor_wrench[2] + m * d[2])
+            f_ned = rotate_body_to_ned(q, f_body)
+            f_wind = self.wind.force_ned(b.vx, b.vy, b.vz)
+            accel_ned = (
+                (f_ned[0] + f_wind[0]) / m,
+                (f_ned[1] + f_wind[1]) / m,
+                (f_ned[2] + f_wind[2]) / m + g,
+            )
+        sf = rotate_ned_to_body(q, (accel_ned[0], accel_ned[1], accel_ned[2] - g))
+        kin = self.kinematics
+        n = self.n_arms
+        cmd = tuple(self.motors.setpoint)
+        ang, sp, has = self.servos.angle, self.servos.setpoint, self._has_joint
+
+        def joint(values: list[float], j: int) -> tuple[float, ...]:
+            return tuple(values[2 * i + j] if has[2 * i + j] else NAN for i in range(n))
+
+        return VehicleRecord(
+            time_s=t,
+            p_ned=(b.px, b.py, b.pz),
+            v_ned=(b.vx, b.vy, b.vz),
+            q=q,
+            omega_frd=(b.wx, b.wy, b.wz),
+            specific_force_frd=sf,
+            accel_ned=accel_ned,
+            on_ground=self.ground.on_ground,
+            rotor_speed_cmd=cmd,
+            rotor_speed=tuple(self.motors.speed),
+            thrust_cmd=tuple(kin.arm_thrust(i, cmd[i]) for i in range(n)),
+            thrust=tuple(self._thrusts),
+            tilt_a_cmd=joint(sp, 0),
+            tilt_a=joint(ang, 0),
+            tilt_b_cmd=joint(sp, 1),
+            tilt_b=joint(ang, 1),
+            wrench_body=rotor_wrench,
+            disturbance_active=self.disturbance.active(t),
+            disturbance=d,
+        )
+
+    @property
+    def nonfinite_commands(self) -> int:
+        return self.motors.nonfinite_commands + self.servos.nonfinite_commands
+
+    @property
+    def faults_active(self) -> dict[str, bool]:
+        return {
+            "disturbance": self.disturbance.switched_on,
+            "motor_efficiency": any(e != 1.0 for e in self.motors.efficiency),
+            "servo_stuck": any(self.servos.stuck),
+            "wind": any(c != 0.0 for c in self.wind.wind_ned),
+        }
