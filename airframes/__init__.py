@@ -18,6 +18,7 @@ from airframes.schema import (
     airframe_path,
     available_airframes,
     load_airframe,
+    with_loop_rate,
 )
 
 __all__ = [
@@ -34,4 +35,5 @@ __all__ = [
     "airframe_path",
     "available_airframes",
     "load_airframe",
+    "with_loop_rate",
 ]

@@ -7,7 +7,7 @@ Every error names the offending key path (e.g. ``rotors[1].tilt_joints[0].axis_f
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -368,3 +368,16 @@ def load_airframe(name_or_path: str | Path) -> Airframe:
     except yaml.YAMLError as e:
         raise AirframeError(f"{path}: not valid YAML: {e}") from e
     return parse_airframe(raw, path)
+
+
+def with_loop_rate(airframe: Airframe, loop_rate_hz: float | None) -> Airframe:
+    """The airframe with its control (and lockstep) rate replaced; both processes must agree."""
+    if loop_rate_hz is None:
+        return airframe
+    if not 50.0 <= loop_rate_hz <= 2000.0:
+        raise AirframeError(f"loop rate {loop_rate_hz} Hz: must lie in [50, 2000]")
+    ratio = airframe.simulation.physics_rate_hz / loop_rate_hz
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise AirframeError(f"loop rate {loop_rate_hz} Hz must divide the physics rate "
+                            f"{airframe.simulation.physics_rate_hz} Hz")
+    return replace(airframe, autopilot=replace(airframe.autopilot, loop_rate_hz=float(loop_rate_hz)))

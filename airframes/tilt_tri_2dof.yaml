@@ -16,7 +16,7 @@ motor:                                          # every BLDC of this airframe
   thrust_coefficient: 3.16629e-6                # k_f [N/(rad/s)^2] per propeller: pair at 12000 rpm gives 10 N
   drag_coefficient: 5.0e-8                      # k_t [N m/(rad/s)^2] per propeller
   max_speed_rad_s: 1256.637                     # 12000 rpm
-  time_constant_s: 0.02                         # first-order lag of the speed loop
+  time_constant_s: 0.01                         # first-order lag of the speed loop (see README: paper PID)
   slew_limit_rad_s2: 25000.0                    # largest speed change per second (0 to full in 50 ms)
 
 servo:                                          # every tilt servo of this airframe
@@ -74,7 +74,10 @@ autopilot:
   observer:
     name: ndob
     enabled: true
-    gains: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]      # lambda_i of eq. (34)
+    # lambda_i of eq. (34). The paper uses 10; we use 30 (time constant 33 ms, lambda dt = 0.12 at
+    # 250 Hz): with 10, each on/off step of eq. (40) leaves a transient (z +5 cm after switch-off,
+    # decaying with the slow z gains) that alone breaks exp1's bounds (README, "Paper 000").
+    gains: [30.0, 30.0, 30.0, 30.0, 30.0, 30.0]
     max_estimate: [5.0, 5.0, 8.0, 10.0, 10.0, 10.0] # clamp, m/s^2 and rad/s^2
   allocator:
     name: reversible_mapping_wpinv

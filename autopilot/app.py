@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
+import autopilot.gcs.services  # noqa: F401  (fills HANDLERS, COMMANDS, STREAMS, TICK_HOOKS)
 import autopilot.stages  # noqa: F401  (fills the registries)
 from airframes import Airframe
 from autopilot.commander import Commander
@@ -21,10 +23,14 @@ from autopilot.control.base import NO_DISTURBANCE, Disturbance
 from autopilot.gcs.handlers import HANDLERS
 from autopilot.gcs.link import COMPID, SYSID, GcsLink
 from autopilot.gcs.telemetry import TelemetryScheduler
+from autopilot.gcs.tick_hooks import TICK_HOOKS
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
+from autopilot.mission.service import MissionService
 from autopilot.modes import FlightMode
 from autopilot.output_map import DISARMED_CHANNELS, OutputMap
+from autopilot.params import build_param_store
+from autopilot.params.protocol import ParamService
 from autopilot.registry import ALLOCATORS, CONTROLLERS, ESTIMATORS, OBSERVERS
 from autopilot.types import ZERO_WRENCH, AllocationResult, TrajectorySetpoint, VehicleState, Wrench
 from mavlink_dialect import mavlink as ml
@@ -37,7 +43,8 @@ class Autopilot:
     compid = COMPID
 
     def __init__(self, airframe: Airframe, gcs: GcsLink, seed: int = 0,
-                 home: tuple[float, float, float] = DEFAULT_HOME, observer_enabled: bool | None = None) -> None:
+                 home: tuple[float, float, float] = DEFAULT_HOME, observer_enabled: bool | None = None,
+                 controller_name: str | None = None, params_file: Path | None = None) -> None:
         cfg = airframe.autopilot
         self.airframe = airframe
         self.gcs = gcs
@@ -46,7 +53,7 @@ class Autopilot:
         self.dt = 1.0 / cfg.loop_rate_hz
         self.estimator = ESTIMATORS.create(cfg.estimator["name"], airframe, cfg.estimator, seed=seed,
                                            home_lat_lon=home[:2])
-        self.controller = CONTROLLERS.create(cfg.controller["name"], airframe, cfg.controller)
+        self.controller = CONTROLLERS.create(controller_name or cfg.controller["name"], airframe, cfg.controller)
         obs_cfg = dict(cfg.observer)
         if observer_enabled is not None:
             obs_cfg["enabled"] = observer_enabled
@@ -57,6 +64,7 @@ class Autopilot:
         self.navigator = Navigator(cfg.guidance)
         self.commander = Commander(self.navigator, cfg.guidance, cfg.failsafe,
                                    airframe.vehicle.gear_height_m, self._notify)
+        self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.telemetry = TelemetryScheduler()
         self.counters: Counter[str] = Counter()
         self.last_reject_notice_t = -1e9
@@ -74,6 +82,12 @@ class Autopilot:
         self.load_permille = 0.0
         self._pending_position: PositionGoal | None = None
         self._pending_attitude: AttitudeGoal | None = None
+        self.gcs_outbox: list[Any] = []  # answers to this tick's requests, sent after its COMMAND_ACKs
+        # parameters last: they bind to the stages above; the overlay (None: none) applies through them,
+        # except what a command-line flag decided
+        self.params = ParamService(build_param_store(self, params_file))
+        self.params.store.load_overlay(skip={n for n, flag in (("CTRL_TYPE", controller_name),
+                                                               ("NDOB_EN", observer_enabled)) if flag is not None})
 
     # --- properties the telemetry reads ----------------------------------------------------
 
@@ -91,7 +105,7 @@ class Autopilot:
             return ml.MAV_LANDED_STATE_ON_GROUND
         if st.mode == FlightMode.AUTO_TAKEOFF:
             return ml.MAV_LANDED_STATE_TAKEOFF
-        if st.mode == FlightMode.AUTO_LAND:
+        if st.mode == FlightMode.AUTO_LAND or self.commander.landing:
             return ml.MAV_LANDED_STATE_LANDING
         return ml.MAV_LANDED_STATE_IN_AIR
 
@@ -144,6 +158,9 @@ class Autopilot:
             except Exception as e:  # the loop never dies of input
                 self.counters["handler_errors"] += 1
                 self.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"{msg.get_type()} dropped: {type(e).__name__}")
+        for reply in self.gcs_outbox:
+            self.gcs.send(reply)
+        self.gcs_outbox.clear()
 
     def tick(self, time_usec: int) -> list[float]:
         prev_t = self.t
@@ -160,6 +177,7 @@ class Autopilot:
         if self.commander.status.mode == FlightMode.OFFBOARD and mode_before != FlightMode.OFFBOARD:
             self._enter_offboard()
         self.commander.update(self.t, self.state)
+        self.mission.tick(self.t)
 
         st = self.commander.status
         if st.armed and st.flying:
@@ -177,6 +195,7 @@ class Autopilot:
         else:
             # disarmed, or armed on the ground waiting for a take-off: motors stopped, tilts home
             self.trajectory = None
+            self.controller.reset()
             self.observer.reset(self.state)
             self.disturbance = NO_DISTURBANCE
             self.applied = ZERO_WRENCH
@@ -190,17 +209,20 @@ class Autopilot:
             msg = build(self)
             if msg is not None:
                 self.gcs.send(msg)
+        for hook in TICK_HOOKS:
+            hook(self)
         if not all(math.isfinite(c) for c in self.controls):  # defence in depth: never emit NaN
             self.counters["nonfinite_outputs"] += 1
             self.controls = list(DISARMED_CHANNELS)
         return self.controls
 
     def _enter_offboard(self) -> None:
-        if self._pending_position is not None:
+        live = self.commander.offboard_stream_alive(self.t)  # GUIDED may enter long after the last setpoint
+        if self._pending_position is not None and live:
             self.navigator.set_position_goal(self._pending_position)
         else:
             self.navigator.hold_here(self.state)
-        if self._pending_attitude is not None:
+        if self._pending_attitude is not None and live:
             self.navigator.set_attitude_goal(self._pending_attitude)
 
     def actuator_message(self, time_usec: int, lockstep: bool) -> Any:

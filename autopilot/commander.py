@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
@@ -20,6 +21,17 @@ LANDED_SPEED_M_S = 0.15
 LANDED_HEIGHT_M = 0.15
 LANDED_CONFIRM_S = 0.5
 OBSERVER_MIN_HEIGHT_M = 0.3
+
+
+class Activity(Protocol):
+    """Per-tick guidance logic of a mode that is more than a goal (mission, RTL, orbit)."""
+
+    def update(self, t: float, state: VehicleState) -> None: ...
+
+
+# Entry of a mode the commander does not fly itself (AUTO.MISSION, AUTO.RTL): checks the
+# request, sets `activity` and returns (MAV_RESULT, reason); the commander then switches.
+ModeEntry = Callable[[VehicleState, float], tuple[int, str]]
 
 
 @dataclass
@@ -44,6 +56,10 @@ class Commander:
         self._landed_since: float | None = None
         self._takeoff_target_z = 0.0
         self.state: VehicleState | None = None
+        self.landing = False  # descending to touchdown (AUTO.LAND, or the end of an RTL or a mission)
+        self.activity: Activity | None = None
+        self.mode_entries: dict[FlightMode, ModeEntry] = {}
+        self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
 
     # --- queries -----------------------------------------------------------------------
 
@@ -87,7 +103,10 @@ class Commander:
         self.notify(6, "disarmed")
         return ACCEPTED, ""
 
-    def set_mode(self, mode: FlightMode, t: float) -> tuple[int, str]:
+    def set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
+        """guided: OFFBOARD as ArduPilot's GUIDED, which MAVProxy's `mode GUIDED` means: no setpoint
+        stream needed first, a position target holds until the next one (no stream-loss failsafe),
+        and being armed on the ground is no take-off (NAV_TAKEOFF is)."""
         if mode not in IMPLEMENTED:
             return UNSUPPORTED, f"mode {mode.label} is not implemented"
         s = self.state
@@ -95,22 +114,32 @@ class Commander:
             return TEMPORARILY_REJECTED, "mode change refused: no state estimate yet"
         if mode == self.status.mode and mode != FlightMode.AUTO_TAKEOFF:
             return ACCEPTED, ""
-        if mode == FlightMode.OFFBOARD and not self.offboard_stream_alive(t):
+        if mode == FlightMode.OFFBOARD and not guided and not self.offboard_stream_alive(t):
             return DENIED, "offboard refused: stream setpoints first"
         if mode == FlightMode.AUTO_TAKEOFF:
             return self.takeoff(None, t)
+        entry = self.mode_entries.get(mode)
+        if entry is not None:
+            result, reason = entry(s, t)
+            if result == ACCEPTED:
+                self.landing = False
+                self.status.mode = mode
+            return result, reason
+        self.activity = None
         if mode == FlightMode.AUTO_LAND and not self.status.flying:
             self.status.mode = mode
             return ACCEPTED, ""
+        self.landing = False
         if mode in (FlightMode.AUTO_LOITER, FlightMode.POSCTL):
-            self.nav.set_vertical_speed_limit(None)
+            self.nav.set_speed_limits(None)
             if self.status.flying:
                 self.nav.hold_here(s)
         if mode == FlightMode.AUTO_LAND:
-            self._begin_land(s)
+            self.begin_land(s)
         if mode == FlightMode.OFFBOARD:
-            self.nav.set_vertical_speed_limit(None)
-            if self.status.armed and not self.status.flying:
+            self.guided = guided
+            self.nav.set_speed_limits(None)
+            if self.status.armed and not self.status.flying and not guided:
                 self.status.flying = True  # an offboard setpoint in the air is a take-off
         self.status.mode = mode
         return ACCEPTED, ""
@@ -126,20 +155,28 @@ class Commander:
             return DENIED, f"takeoff refused: altitude {alt:.1f} m outside [0.5, 100]"
         if self.status.flying and self.status.mode not in (FlightMode.AUTO_TAKEOFF,):
             return DENIED, "takeoff refused: already flying"
+        self.activity = None
+        self.status.mode = FlightMode.AUTO_TAKEOFF
+        self.begin_climb(s, alt)
+        return ACCEPTED, ""
+
+    def begin_climb(self, s: VehicleState, alt: float) -> None:
+        """Climb (lifting off if on the ground) to alt m above home at the current position."""
         if not self.status.flying:
             self.nav.reset(s)
         self.status.flying = True
-        self.status.mode = FlightMode.AUTO_TAKEOFF
+        self.landing = False
         self._takeoff_target_z = -alt
         x, y, _ = s.pos_ned
         self.nav.set_vertical_speed_limit(self.takeoff_speed)
         self.nav.set_position_goal(PositionGoal((x, y, -alt), None, None, None, None))
-        return ACCEPTED, ""
 
     def land(self, t: float) -> tuple[int, str]:
         return self.set_mode(FlightMode.AUTO_LAND, t)
 
-    def _begin_land(self, s: VehicleState) -> None:
+    def begin_land(self, s: VehicleState) -> None:
+        """Descend where the reference is; touchdown is detected in update() and disarms."""
+        self.landing = True
         x, y, _ = self.nav.pos_ref.pos
         self.nav.set_vertical_speed_limit(self.land_speed)
         # aim below the ground: the descent continues at land_speed until touchdown is detected
@@ -153,9 +190,11 @@ class Commander:
     def update(self, t: float, state: VehicleState) -> None:
         self.state = state
         st = self.status
+        if self.activity is not None:  # also disarmed: a mission notices its landing's end
+            self.activity.update(t, state)
         if not st.armed:
             return
-        if st.mode == FlightMode.OFFBOARD and not st.flying:
+        if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided:
             st.flying = True  # armed in offboard: the setpoint stream flies the take-off
         if st.mode == FlightMode.AUTO_TAKEOFF:
             if abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3:
@@ -163,11 +202,12 @@ class Commander:
                 st.mode = FlightMode.AUTO_LOITER
                 self.notify(6, "takeoff complete: holding")
         elif st.mode == FlightMode.OFFBOARD:
-            if not self.offboard_stream_alive(t):
+            if not self.guided and not self.offboard_stream_alive(t):
                 st.mode = FlightMode.AUTO_LOITER
+                self.activity = None
                 self.nav.hold_here(state)
                 self.notify(4, "offboard setpoints lost: holding position")
-        elif st.mode == FlightMode.AUTO_LAND and st.flying:
+        elif self.landing and st.flying:
             low = self.height(state) < LANDED_HEIGHT_M
             still = abs(state.vel_ned[2]) < LANDED_SPEED_M_S
             if low and still:
@@ -176,6 +216,7 @@ class Commander:
                 elif t - self._landed_since >= LANDED_CONFIRM_S:
                     st.flying = False
                     st.armed = False
+                    self.landing = False
                     self.notify(6, "landed: disarmed")
             else:
                 self._landed_since = None

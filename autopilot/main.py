@@ -11,15 +11,19 @@ absolute-deadline timer at the airframe's rate and uses the latest simulator dat
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
-from airframes import AirframeError, load_airframe
+from airframes import AirframeError, load_airframe, with_loop_rate
 from autopilot.app import DEFAULT_HOME, Autopilot
 from autopilot.gcs.link import GcsLink
+from autopilot.gcs.signing import LinkSigning, SigningKeyError, load_key
 from autopilot.gcs.transport import Transport, UdpTransport, parse_endpoint
+from autopilot.params import default_overlay_path
 from autopilot.sim_client import SimClient, SimLinkError
 from autopilot.timing import DeadlineStats
 
@@ -30,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tri-autopilot", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--airframe", default="tilt_tri_2dof", help="airframe name or YAML path")
+    p.add_argument("--loop-rate", type=float, default=None, help="override the airframe's control / lockstep rate (Hz)")
     p.add_argument("--sim", default="tcp:127.0.0.1:4560", help="simulator link, tcp:HOST:PORT")
     p.add_argument("--mavlink", action="append", default=None, metavar="ENDPOINT",
                    help="ground-station endpoint udpout:HOST:PORT or udpin:HOST:PORT (repeatable); "
@@ -44,6 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--home", type=float, nargs=3, metavar=("LAT", "LON", "ALT"), default=list(DEFAULT_HOME),
                    help="home position; ALT in m AMSL (default 0, so take-off altitudes read the same "
                         "as AMSL or relative to home)")
+    p.add_argument("--controller", default=None, help="controller by name instead of the airframe's "
+                   "(feedback_linearization, pid)")
+    p.add_argument("--params-file", default=os.environ.get("TRI_PARAMS_FILE"), metavar="PATH",
+                   help="parameter overlay to load at start and write on PARAM_SET (default: $TRI_PARAMS_FILE, "
+                        "else <airframe>.params.yaml beside the airframe file)")
+    p.add_argument("--signing-key-file", default=None, metavar="PATH",
+                   help="MAVLink 2 signing key (32 bytes raw or 64 hex digits): sign everything sent, "
+                        "ignore unsigned commands and setpoints")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -122,16 +135,24 @@ class Runner:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        airframe = load_airframe(args.airframe)
+        airframe = with_loop_rate(load_airframe(args.airframe), args.loop_rate)
         host, port = parse_sim(args.sim)
+        signing = LinkSigning(load_key(args.signing_key_file) if args.signing_key_file else None)
         transports = make_transports(args)
-    except (AirframeError, ValueError, OSError) as e:
+    except (AirframeError, SigningKeyError, ValueError, OSError) as e:
         print(f"tri-autopilot: {e}", file=sys.stderr)
         return 2
     tlog = open(args.tlog, "wb") if args.tlog else None  # noqa: SIM115 (closed by GcsLink.close)
-    gcs = GcsLink(transports, tlog)
+    gcs = GcsLink(transports, tlog, signing)
     ndob: Any = None if args.ndob == "airframe" else args.ndob == "on"
-    ap = Autopilot(airframe, gcs, seed=args.seed, home=tuple(args.home), observer_enabled=ndob)
+    try:
+        params_file = Path(args.params_file) if args.params_file else default_overlay_path(airframe.source)
+        ap = Autopilot(airframe, gcs, seed=args.seed, home=tuple(args.home), observer_enabled=ndob,
+                       controller_name=args.controller, params_file=params_file)
+    except ValueError as e:  # an unknown stage name or a bad gain in the airframe file
+        print(f"tri-autopilot: {e}", file=sys.stderr)
+        gcs.close()
+        return 2
     for t in transports:
         if isinstance(t, UdpTransport):
             print(f"tri-autopilot: mavlink {t.name} on udp port {t.local_port}", flush=True)

@@ -38,6 +38,8 @@ class FlightMode(Enum):
 
 PX4_MODES = {(m.value[0], m.value[1]): m for m in FlightMode}
 
+ARDUPILOT_GUIDED = 4  # GUIDED: OFFBOARD with ArduPilot's meaning, no stream needed (Commander.set_mode)
+
 ARDUPILOT_COPTER_ALIASES = {
     3: FlightMode.AUTO_MISSION,  # AUTO
     4: FlightMode.OFFBOARD,  # GUIDED
@@ -55,6 +57,8 @@ IMPLEMENTED = {
     FlightMode.AUTO_TAKEOFF,
     FlightMode.AUTO_LOITER,
     FlightMode.AUTO_LAND,
+    FlightMode.AUTO_MISSION,
+    FlightMode.AUTO_RTL,
 }
 
 

@@ -38,6 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "sim-time window (repeatable)")
     p.add_argument("--initial-position", type=float, nargs=3, default=None, metavar=("N", "E", "D"))
     p.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
+    p.add_argument("--loop-rate", type=float, default=None, help="control / lockstep rate for both processes (Hz)")
+    p.add_argument("--controller", default=None, help="autopilot controller by name (default: the airframe's)")
+    p.add_argument("--params-file", default=None, metavar="PATH",
+                   help="parameter overlay of the autopilot (see tri-autopilot --help)")
+    p.add_argument("--signing-key-file", default=None, metavar="PATH", help="MAVLink 2 signing key of the "
+                   "autopilot's ground-station link (see tri-autopilot --help)")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -53,6 +59,8 @@ def sim_command(args: argparse.Namespace) -> list[str]:
         cmd += ["--initial-position", *map(str, args.initial_position)]
     if args.duration is not None:
         cmd += ["--duration", str(args.duration)]
+    if args.loop_rate is not None:
+        cmd += ["--loop-rate", str(args.loop_rate)]
     if args.quiet:
         cmd.append("--quiet")
     return cmd
@@ -68,6 +76,14 @@ def autopilot_command(args: argparse.Namespace, sim_port: int) -> list[str]:
         cmd += ["--tlog", args.tlog]
     if args.realtime:
         cmd.append("--realtime")
+    if args.loop_rate is not None:
+        cmd += ["--loop-rate", str(args.loop_rate)]
+    if args.controller:
+        cmd += ["--controller", args.controller]
+    if args.params_file:
+        cmd += ["--params-file", args.params_file]
+    if args.signing_key_file:
+        cmd += ["--signing-key-file", args.signing_key_file]
     if args.quiet:
         cmd.append("--quiet")
     return cmd

@@ -6,6 +6,9 @@
     tri-gcs attitude 0.2 0 0                        # hold position, change attitude
     tri-gcs land
     tri-gcs watch                                   # live telemetry
+    tri-gcs mission fly mission.yaml                # upload, arm, fly it (also: upload, download, clear)
+    tri-gcs param set FL_SIG2_X 10                  # also: param get NAME, param list [PATTERN]
+    tri-gcs --signing-key-file key.hex arm          # sign, for a vehicle started with that key
 
 Connects with --connect (default udpin:0.0.0.0:14550, where tri-autopilot sends, as PX4 SITL).
 """
@@ -16,8 +19,11 @@ import argparse
 import math
 import sys
 
+from gcs_tools import mission_cli, param_cli
 from gcs_tools.client import GcsError, GroundStation
 from gcs_tools.flight import ensure_airborne, goto, land
+from gcs_tools.scenarios import cli as scenario_cli
+from mavlink_dialect.signing_key import SigningKeyError, load_key
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--connect", default="udpin:0.0.0.0:14550", help="pymavlink device string")
     p.add_argument("--timeout", type=float, default=60.0, help="vehicle-time limit of each step (s)")
+    p.add_argument("--signing-key-file", default=None, metavar="PATH",
+                   help="MAVLink 2 signing key (32 bytes raw or 64 hex digits), as given to tri-autopilot")
     sub = p.add_subparsers(dest="cmd", required=True)
     sub.add_parser("arm", help="arm the motors")
     sub.add_parser("disarm", help="disarm (on the ground)")
@@ -43,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("land", help="land and disarm")
     w = sub.add_parser("watch", help="print live telemetry")
     w.add_argument("--seconds", type=float, default=math.inf)
+    scenario_cli.add_parsers(sub)
+    mission_cli.add_parsers(sub)
+    param_cli.add_parsers(sub)
     return p
 
 
@@ -65,8 +76,8 @@ def watch(gs: GroundStation, seconds: float) -> None:
             gs.statustexts.clear()
 
 
-def run(args: argparse.Namespace) -> None:
-    gs = GroundStation(args.connect)
+def run(args: argparse.Namespace, signing_key: bytes | None = None) -> None:
+    gs = GroundStation(args.connect, signing_key=signing_key)
     try:
         gs.wait_heartbeat()
         if args.cmd == "arm":
@@ -101,8 +112,21 @@ def run(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.cmd == "scenario":  # these start their own tri-sil: no --connect
+        return scenario_cli.run_cmd(args)
+    if args.cmd == "plot":
+        return scenario_cli.plot_cmd(args)
     try:
-        run(args)
+        key = load_key(args.signing_key_file) if args.signing_key_file else None
+    except SigningKeyError as e:
+        print(f"tri-gcs: {e}", file=sys.stderr)
+        return 2
+    if args.cmd == "mission":
+        return mission_cli.main(args, signing_key=key)
+    if args.cmd == "param":
+        return param_cli.main(args, signing_key=key)
+    try:
+        run(args, key)
     except GcsError as e:
         print(f"tri-gcs {args.cmd}: {e}", file=sys.stderr)
         return 1

@@ -38,8 +38,10 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> list[float]:
 
 class GroundStation:
     def __init__(self, device: str = "udpin:0.0.0.0:14550", source_system: int = 255,
-                 source_component: int = 190, link_timeout_s: float = 30.0) -> None:
+                 source_component: int = 190, link_timeout_s: float = 30.0, signing_key: bytes | None = None) -> None:
         self.conn = mavutil_connection(device, source_system=source_system, source_component=source_component)
+        if signing_key is not None:  # MAVLink 2 signing: sign what we send, drop unsigned frames we receive
+            self.conn.setup_signing(signing_key, sign_outgoing=True)
         port = getattr(self.conn, "port", None)
         if isinstance(port, socket.socket):  # telemetry at loop rate in lockstep bursts: a deep buffer
             with contextlib.suppress(OSError):

@@ -17,6 +17,7 @@ from types import TracebackType
 from typing import IO
 
 from gcs_tools.client import GroundStation
+from mavlink_dialect.signing_key import load_key
 
 
 def free_udp_port() -> int:
@@ -28,13 +29,16 @@ def free_udp_port() -> int:
 class SilSession:
     def __init__(self, speed: str = "1", seed: int = 0, airframe: str = "tilt_tri_2dof",
                  tlog: str | Path | None = None, extra_args: list[str] | None = None,
-                 log: IO[str] | None = None) -> None:
+                 log: IO[str] | None = None, signing_key_file: str | Path | None = None) -> None:
         self.gcs_port = free_udp_port()
         self.cmd = [sys.executable, "-m", "autopilot.sil", "--airframe", airframe, "--speed", speed,
                     "--seed", str(seed), "--mavlink", f"udpout:127.0.0.1:{self.gcs_port}", "--mavlink-port", "0",
                     "--quiet"]
         if tlog is not None:
             self.cmd += ["--tlog", str(tlog)]
+        self.signing_key = None if signing_key_file is None else load_key(signing_key_file)
+        if signing_key_file is not None:
+            self.cmd += ["--signing-key-file", str(signing_key_file)]
         self.cmd += extra_args or []
         self.log = log
         self.proc: subprocess.Popen[str] | None = None
@@ -42,7 +46,7 @@ class SilSession:
 
     def __enter__(self) -> tuple[SilSession, GroundStation]:
         out = self.log if self.log is not None else subprocess.DEVNULL
-        self.gs = GroundStation(f"udpin:127.0.0.1:{self.gcs_port}")
+        self.gs = GroundStation(f"udpin:127.0.0.1:{self.gcs_port}", signing_key=self.signing_key)
         self.proc = subprocess.Popen(self.cmd, stdout=out, stderr=out, text=True)
         return self, self.gs
 

@@ -15,7 +15,8 @@
   After editing, regenerate the Python module with:  python -m mavlink_dialect.generate
 -->
 <mavlink>
-  <include>common.xml</include>
+  <!-- development.xml = common.xml + the standard-modes messages (AVAILABLE_MODES, CURRENT_MODE) that QGC asks for -->
+  <include>development.xml</include>
   <version>3</version>
   <dialect>0</dialect>
   <enums>
@@ -50,6 +51,19 @@
       </entry>
       <entry value="4" name="TRI_CONTROLLER_OUTPUT_ZEROING">
         <description>Output-zeroing controller.</description>
+      </entry>
+    </enum>
+    <enum name="MAV_CMD">
+      <!-- 47000-47099: trirotor-sil commands, a block no MAV_CMD in pymavlink's all.xml uses (tests/test_dialect.py checks) -->
+      <entry value="47000" name="MAV_CMD_TRI_DO_SET_ATTITUDE" hasLocation="false" isDestination="false">
+        <description>Set the body attitude held from now on, independently of the position (over-actuated airframes). In a mission it holds on the following legs until the next such item or a landing; as a command it applies in the current mode. Roll and pitch beyond the airframe's tilt limit are refused.</description>
+        <param index="1" label="Roll" units="deg">Roll angle.</param>
+        <param index="2" label="Pitch" units="deg">Pitch angle.</param>
+        <param index="3" label="Yaw" units="deg">Yaw angle (heading, 0 = north). NaN: keep the current yaw goal.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
       </entry>
     </enum>
   </enums>
@@ -119,6 +133,16 @@
       <field type="uint8_t" name="disturbance_active">1 if the disturbance profile is being applied, 0 otherwise.</field>
       <field type="float[6]" name="disturbance">Applied disturbance (truth) as body accelerations: on u, v, w [m/s/s] then on p, q, r [rad/s/s], same as TRI_DISTURBANCE_ESTIMATE.d. Mixed units, hence no units attribute.</field>
       <field type="float" name="real_time_factor">Simulation time advanced per wall-clock time (1 = real time), dimensionless.</field>
+    </message>
+    <!-- PROTOCOL_VERSION is mavlink/mavlink's (minimal.xml, later common.xml), absent from the ArduPilot copy of the
+         XML that pymavlink ships; copied here field for field so its CRC extra (217) matches QGC and MAVSDK. -->
+    <message id="300" name="PROTOCOL_VERSION">
+      <description>Version and capability of protocol version. This message can be requested with MAV_CMD_REQUEST_MESSAGE and is used as part of the handshaking to establish which MAVLink version should be used on the network. Every node should respond to a request for PROTOCOL_VERSION to enable the handshaking. Library implementers should consider adding this into the default decoding state machine to allow the protocol core to respond directly.</description>
+      <field type="uint16_t" name="version">Currently active MAVLink version number * 100: v1.0 is 100, v2.0 is 200, etc.</field>
+      <field type="uint16_t" name="min_version">Minimum MAVLink version supported</field>
+      <field type="uint16_t" name="max_version">Maximum MAVLink version supported (set to the same value as version by default)</field>
+      <field type="uint8_t[8]" name="spec_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
+      <field type="uint8_t[8]" name="library_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
     </message>
   </messages>
 </mavlink>

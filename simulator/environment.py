@@ -53,6 +53,7 @@ class Disturbance:
         self._fn = DISTURBANCE_PROFILES[profile]
         self.windows_s = tuple(sorted(wins))
         self.switched_on = False  # by TRI_FAULT_DISTURBANCE_PROFILE
+        self.time_origin_s = 0.0  # sim time that is t = 0 of the profile (paper 000 eq. 40 is periodic in t)
 
     def active(self, t: float) -> bool:
         if self.switched_on:
@@ -61,7 +62,7 @@ class Disturbance:
 
     def accel(self, t: float) -> Accel6:
         """The profile's accelerations at t if active, else zeros."""
-        return self._fn(t) if self.active(t) else ZERO6
+        return self._fn(t - self.time_origin_s) if self.active(t) else ZERO6
 
 
 class Wind:

@@ -17,7 +17,13 @@ def apply_fault(vehicle: Vehicle, fault: int, index: int, value: float, enable: 
     if fault == mavlink.TRI_FAULT_CLEAR_ALL:
         vehicle.clear_faults()
     elif fault == mavlink.TRI_FAULT_DISTURBANCE_PROFILE:
+        # value: the sim time (s) taken as t = 0 of the profile, so a scenario can replay the
+        # paper's time axis; 0 (the default) keeps the sim clock
+        if not math.isfinite(value) or value < 0.0:
+            return f"disturbance profile: time origin {value} must be a finite sim time >= 0"
         vehicle.disturbance.switched_on = bool(enable)
+        if enable:
+            vehicle.disturbance.time_origin_s = value
     elif fault == mavlink.TRI_FAULT_MOTOR_EFFICIENCY:
         if not 0 <= index < vehicle.n_arms:
             return f"motor efficiency: no rotor {index} (0..{vehicle.n_arms - 1})"

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from types import FrameType
 
-from airframes import AirframeError, load_airframe
+from airframes import AirframeError, load_airframe, with_loop_rate
 from simulator.lockstep import SimLoop, timing_from_airframe
 from simulator.sim_link import SimLink, TcpServerTransport, write_port_file
 from simulator.vehicle import Vehicle
@@ -49,6 +49,7 @@ def _finite(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tri-sim", description="Physics simulator for tilting tri-rotors (SIL).")
     p.add_argument("--airframe", default="tilt_tri_2dof", help="airframe name or YAML path")
+    p.add_argument("--loop-rate", type=float, default=None, help="override the airframe's control / lockstep rate (Hz)")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=4560, help="TCP port; 0 = ephemeral")
     p.add_argument("--port-file", help="write the listening port number to this file")
@@ -95,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
     try:
-        airframe = load_airframe(args.airframe)
+        airframe = with_loop_rate(load_airframe(args.airframe), args.loop_rate)
         timing_from_airframe(airframe.autopilot.loop_rate_hz, airframe.simulation.physics_rate_hz)
         windows = [(a, b) for a, b in args.disturbance_window]
         vehicle = Vehicle(

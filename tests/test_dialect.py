@@ -26,6 +26,7 @@ EXPECTED_MESSAGES = {
     "TRI_CONTROLLER_STATUS",
     "TRI_SIM_FAULT",
     "TRI_SIM_STATUS",
+    "PROTOCOL_VERSION",  # a standard message missing from the pymavlink copy of the XML, carried here
 }
 
 
@@ -110,20 +111,34 @@ def test_message_names_do_not_clash(pymavlink_all_tree, dialect_xml):
     assert not ({m.name for m in dialect_xml.message} & taken)
 
 
+EXTENDED_ENUMS = {"MAV_CMD"}  # standard enums the dialect adds entries to, as ardupilotmega.xml does
+
+
 def test_enum_names_do_not_clash(pymavlink_all_tree, dialect_xml):
     taken_enums = {e.name for x in pymavlink_all_tree for e in x.enum}
     taken_entries = {en.name for x in pymavlink_all_tree for e in x.enum for en in e.entry}
-    ours = {e.name for e in dialect_xml.enum}
+    ours = {e.name for e in dialect_xml.enum} - EXTENDED_ENUMS
     our_entries = {en.name for e in dialect_xml.enum for en in e.entry if not en.end_marker}
     assert ours == {"TRI_FAULT_TYPE", "TRI_CONTROLLER_TYPE"}
     assert not (ours & taken_enums), f"enum names clash: {ours & taken_enums}"
     assert not (our_entries & taken_entries), f"enum entry names clash: {our_entries & taken_entries}"
 
 
+def test_extended_enum_values_do_not_clash(pymavlink_all_tree, dialect_xml):
+    for name in EXTENDED_ENUMS:
+        taken = {en.value: en.name for x in pymavlink_all_tree for e in x.enum if e.name == name
+                 for en in e.entry if not en.end_marker}
+        ours = [en for e in dialect_xml.enum if e.name == name for en in e.entry if not en.end_marker]
+        assert ours, f"the dialect no longer extends {name}"
+        clashes = {en.name: taken[en.value] for en in ours if en.value in taken}
+        assert not clashes, f"{name} values already used: {clashes}"
+    assert mavlink.MAV_CMD_TRI_DO_SET_ATTITUDE == 47000
+
+
 def test_dialect_message_ids_export(dialect_xml):
     assert set(DIALECT_MESSAGE_IDS) == EXPECTED_MESSAGES
     assert {m.name: m.id for m in dialect_xml.message} == DIALECT_MESSAGE_IDS
-    ids = sorted(DIALECT_MESSAGE_IDS.values())
+    ids = sorted(i for n, i in DIALECT_MESSAGE_IDS.items() if n.startswith("TRI_"))
     assert ids == list(range(ids[0], ids[0] + len(ids))), "ids should be one contiguous block"
     for name, msgid in DIALECT_MESSAGE_IDS.items():
         assert getattr(mavlink, f"MAVLINK_MSG_ID_{name}") == msgid
@@ -189,6 +204,8 @@ SAMPLES = {
     ),
     "TRI_SIM_FAULT": dict(target_system=1, target_component=200, fault=mavlink.TRI_FAULT_MOTOR_EFFICIENCY,
                           index=2, value=0.35, enable=1),
+    "PROTOCOL_VERSION": dict(version=200, min_version=100, max_version=200, spec_version_hash=[1, 2, 3, 4, 5, 6, 7, 8],
+                             library_version_hash=[0] * 8),
     "TRI_SIM_STATUS": dict(time_usec=2**63 + 1, faults_active=(1 << 2) | (1 << 4), disturbance_active=1,
                            disturbance=[0.5, -0.25, 1.0, NAN, -0.1, 0.05], real_time_factor=0.98),
 }

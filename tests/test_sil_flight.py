@@ -107,7 +107,7 @@ def test_commands_in_wrong_state_are_refused():
         assert gs.command(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 3.0) \
             == ml.MAV_RESULT_TEMPORARILY_REJECTED  # not armed
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ml.MAV_RESULT_DENIED  # no setpoints yet
-        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 4, 4) == ml.MAV_RESULT_UNSUPPORTED  # mission: not yet
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 1, 0) == ml.MAV_RESULT_DENIED  # MANUAL: no such mode here
         assert gs.command(ml.MAV_CMD_DO_FENCE_ENABLE, 1) == ml.MAV_RESULT_UNSUPPORTED
         assert gs.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 7) == ml.MAV_RESULT_DENIED
         assert any("arm first" in s for s in gs.statustexts)

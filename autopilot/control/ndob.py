@@ -46,6 +46,16 @@ class NonlinearDisturbanceObserver:
             nu = body_velocities(state)
             self._z = [-k * n for k, n in zip(self.gains, nu, strict=True)]
 
+    def set_gain(self, i: int, k: float, state: VehicleState) -> None:
+        """Change lambda_i in flight without a jump in d_hat_i: keep d = z + L nu by moving z."""
+        if not 0.0 < k < 1e6:
+            raise ValueError(f"observer gain must be positive and finite, got {k}")
+        gains = list(self.gains)
+        gains[i] = k
+        self.gains = (gains[0], gains[1], gains[2], gains[3], gains[4], gains[5])
+        if self._t_last is not None:
+            self._z[i] = self.estimate[i] - k * body_velocities(state)[i]
+
     def nominal_accel(self, state: VehicleState, applied: Wrench) -> list[float]:
         """f_nu + g_nu U: body-velocity derivatives of eqs. (3)-(4) without disturbance."""
         r = quat_to_rotation(state.quat)

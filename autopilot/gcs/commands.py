@@ -10,8 +10,9 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from autopilot.commander import ACCEPTED, DENIED, FAILED, UNSUPPORTED
+from autopilot.gcs.on_request import ON_REQUEST
 from autopilot.gcs.telemetry import STREAMS
-from autopilot.modes import mode_from_do_set_mode
+from autopilot.modes import ARDUPILOT_GUIDED, mode_from_do_set_mode
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -48,7 +49,7 @@ def do_set_mode(ap: Autopilot, p: Params) -> tuple[int, str]:
     mode = mode_from_do_set_mode(p[1], p[2])
     if mode is None:
         return DENIED, f"mode refused: unknown mode {p[1]:.0f}/{p[2]:.0f}"
-    return ap.commander.set_mode(mode, ap.t)
+    return ap.commander.set_mode(mode, ap.t, guided=int(p[1]) == ARDUPILOT_GUIDED and int(p[2]) == 0)
 
 
 @command(ml.MAV_CMD_NAV_TAKEOFF)
@@ -83,11 +84,16 @@ def set_message_interval(ap: Autopilot, p: Params) -> tuple[int, str]:
 @command(ml.MAV_CMD_REQUEST_MESSAGE)
 def request_message(ap: Autopilot, p: Params) -> tuple[int, str]:
     msg_id = int(p[0])
+    answer = ON_REQUEST.get(msg_id)  # request-only messages (AUTOPILOT_VERSION, AVAILABLE_MODES, ...)
+    if answer is not None:
+        result, reason, msgs = answer(ap, p)
+        ap.gcs_outbox.extend(msgs)  # sent after the COMMAND_ACK, as the command protocol says
+        return result, reason
     name = next((n for n in STREAMS if getattr(ml, f"MAVLINK_MSG_ID_{n}", None) == msg_id), None)
     if name is None:
         return UNSUPPORTED, f"message id {msg_id} cannot be requested"
     msg = STREAMS[name][1](ap)
     if msg is None:
         return FAILED, f"{name} not available yet"
-    ap.gcs.send(msg)
+    ap.gcs_outbox.append(msg)
     return ACCEPTED, ""

@@ -6,9 +6,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import UNSUPPORTED
+from autopilot.gcs.command_frames import command_int_xyz
 from autopilot.gcs.commands import COMMANDS
 from autopilot.gcs.setpoints import SetpointRejected, attitude_goal_from_message, position_goal_from_message
-from autopilot.modes import mode_from_set_mode_message
+from autopilot.guidance.goals import propagate_attitude, propagate_position
+from autopilot.modes import ARDUPILOT_GUIDED, mode_from_set_mode_message
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -17,6 +19,9 @@ if TYPE_CHECKING:
 Handler = Callable[["Autopilot", Any], None]
 HANDLERS: dict[str, Handler] = {}
 
+# commands whose param1 may be NaN ("default"): MAVSDK's land sends a NaN abort altitude
+NAN_PARAM1_OK = {ml.MAV_CMD_NAV_TAKEOFF, ml.MAV_CMD_NAV_LAND, ml.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                 ml.MAV_CMD_DO_REPOSITION, ml.MAV_CMD_DO_ORBIT}
 REJECT_NOTICE_INTERVAL_S = 1.0  # a flood of bad setpoints gets one STATUSTEXT per second
 
 
@@ -40,7 +45,7 @@ def _run_command(ap: Autopilot, msg: Any, params: tuple[float, ...]) -> None:
     handler = COMMANDS.get(msg.command)
     if handler is None:
         result, reason = UNSUPPORTED, ""
-    elif not all(p == p for p in params[:1]) and msg.command not in (ml.MAV_CMD_NAV_TAKEOFF,):
+    elif not all(p == p for p in params[:1]) and msg.command not in NAN_PARAM1_OK:
         result, reason = 2, "command refused: param1 is NaN"
     else:
         try:
@@ -62,9 +67,10 @@ def command_long(ap: Autopilot, msg: Any) -> None:
 
 @handles("COMMAND_INT")
 def command_int(ap: Autopilot, msg: Any) -> None:
-    # x, y are lat/lon *1e7 in global frames; no supported command uses them yet
-    p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z)
-    _run_command(ap, msg, tuple(float(x) for x in p))
+    # x, y, z become what COMMAND_LONG's param5..7 mean: degrees and m AMSL (see command_frames)
+    x, y, z = command_int_xyz(int(msg.frame), int(msg.x), int(msg.y), float(msg.z), ap.home)
+    p = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, z)
+    _run_command(ap, msg, tuple(float(v) for v in p))
 
 
 @handles("SET_MODE")
@@ -75,9 +81,20 @@ def set_mode(ap: Autopilot, msg: Any) -> None:
     if mode is None:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"mode refused: unknown custom mode {msg.custom_mode}")
         return
-    result, reason = ap.commander.set_mode(mode, ap.t)
+    result, reason = ap.commander.set_mode(mode, ap.t, guided=int(msg.custom_mode) == ARDUPILOT_GUIDED)
     if result != 0:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
+
+
+MAX_SETPOINT_AGE_S = 0.5
+
+
+def message_age(ap: Autopilot, msg: Any) -> float:
+    """How old a stamped setpoint is on our clock (time_boot_ms is the sender's view of it);
+    0 for unstamped, future or implausibly old stamps. A streamed trajectory is propagated by
+    this age, so the vehicle follows it without the link's latency."""
+    age = ap.t - float(msg.time_boot_ms) * 1e-3
+    return age if 0.0 < age <= MAX_SETPOINT_AGE_S else 0.0
 
 
 def _reject(ap: Autopilot, reason: str) -> None:
@@ -96,7 +113,7 @@ def set_position_target(ap: Autopilot, msg: Any) -> None:
     except SetpointRejected as e:
         _reject(ap, str(e))
         return
-    ap.offboard_position_goal(goal)
+    ap.offboard_position_goal(propagate_position(goal, message_age(ap, msg)))
 
 
 @handles("SET_ATTITUDE_TARGET")
@@ -108,7 +125,7 @@ def set_attitude_target(ap: Autopilot, msg: Any) -> None:
     except SetpointRejected as e:
         _reject(ap, str(e))
         return
-    ap.offboard_attitude_goal(goal)
+    ap.offboard_attitude_goal(propagate_attitude(goal, message_age(ap, msg)))
 
 
 @handles("TRI_SIM_FAULT")

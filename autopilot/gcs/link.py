@@ -4,6 +4,8 @@ Outgoing messages are packed once (sysid 1, compid 1) and written to every trans
 Incoming bytes are parsed per peer; bad frames are dropped and counted, never raised.
 The tlog holds every frame in and out, each prefixed by the autopilot clock in µs
 (big-endian uint64, the .tlog convention; in lockstep that clock is sim time).
+With MAVLink 2 signing on (signing.py) every outgoing frame is signed and an incoming one is
+handled only when correctly signed; the rest are counted and dropped.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import struct
 from typing import Any, BinaryIO
 
+from autopilot.gcs.signing import LinkSigning
 from autopilot.gcs.transport import Peer, Transport
 from mavlink_dialect import mavlink, new_mav
 
@@ -18,7 +21,8 @@ SYSID, COMPID = 1, 1
 
 
 class GcsLink:
-    def __init__(self, transports: list[Transport], tlog: BinaryIO | None = None) -> None:
+    def __init__(self, transports: list[Transport], tlog: BinaryIO | None = None,
+                 signing: LinkSigning | None = None) -> None:
         self.transports = transports
         self.mav = new_mav(SYSID, COMPID)
         self._parsers: dict[tuple[int, Peer], Any] = {}
@@ -27,12 +31,15 @@ class GcsLink:
         self.rx_frames = 0
         self.rx_bad = 0
         self.tx_frames = 0
+        self.signing = signing or LinkSigning()  # off unless given a key
+        self.signing.attach(self.mav)
 
     def _log(self, data: bytes | bytearray) -> None:
         if self.tlog is not None:
             self.tlog.write(struct.pack(">Q", self.clock_us) + data)
 
     def send(self, msg: Any) -> None:
+        self.signing.before_send()
         data = msg.pack(self.mav)
         self.tx_frames += 1
         self._log(data)
@@ -61,6 +68,13 @@ class GcsLink:
                         continue
                     self.rx_frames += 1
                     self._log(m.get_msgbuf())
+                    if not self.signing.admit(m):  # signing on: unsigned / wrongly signed, counted
+                        continue
+                    if m.get_type() == "SETUP_SIGNING":  # the link's own business: it owns the key
+                        severity, text = self.signing.setup(m, peer, SYSID)
+                        if text:
+                            self.statustext(severity, text)
+                        continue
                     msgs.append(m)
         return msgs
 

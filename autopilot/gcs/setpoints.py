@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
-from autopilot.mathutil import quat_to_euler
+from autopilot.mathutil import euler_rates, quat_to_euler
 from autopilot.types import Vec3, VehicleState
 
 FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FRAME_BODY_NED, FRAME_BODY_OFFSET_NED = 1, 7, 8, 9
@@ -21,6 +21,8 @@ IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
 IGNORE_AX, IGNORE_AY, IGNORE_AZ = 64, 128, 256
 IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
 ATT_IGNORE_ATTITUDE = 128
+ATT_IGNORE_BODY_RATES = 0b111  # roll, pitch, yaw rate bits
+MAX_BODY_RATE_RAD_S = 3.0
 
 MAX_DISTANCE_M = 10_000.0
 MAX_SPEED_M_S = 20.0
@@ -101,4 +103,11 @@ def attitude_goal_from_message(msg: Any, max_tilt_rad: float) -> AttitudeGoal:
         raise SetpointRejected(
             f"attitude refused: roll/pitch beyond {max_tilt_rad:.2f} rad (got {roll:.2f}, {pitch:.2f})"
         )
-    return AttitudeGoal((roll, pitch, yaw))
+    rates = None
+    if not int(msg.type_mask) & ATT_IGNORE_BODY_RATES:
+        # with an attitude, body rates are the trajectory's feed-forward: Euler rates = W(eta) omega
+        omega = (float(msg.body_roll_rate), float(msg.body_pitch_rate), float(msg.body_yaw_rate))
+        if not all(math.isfinite(w) for w in omega) or max(abs(w) for w in omega) > MAX_BODY_RATE_RAD_S:
+            raise SetpointRejected(f"attitude refused: body rates must be finite, within {MAX_BODY_RATE_RAD_S} rad/s")
+        rates = euler_rates((roll, pitch, yaw), omega)
+    return AttitudeGoal((roll, pitch, yaw), rates)

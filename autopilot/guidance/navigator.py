@@ -6,7 +6,13 @@ are tracked independently, so the body attitude goal survives position moves and
 
 from __future__ import annotations
 
-from autopilot.guidance.goals import AttitudeGoal, PositionGoal
+from autopilot.guidance.goals import (
+    MAX_PROPAGATION_S,
+    AttitudeGoal,
+    PositionGoal,
+    propagate_attitude,
+    propagate_position,
+)
 from autopilot.guidance.reference_model import AxisReference, Reference3, unwrap_near
 from autopilot.mathutil import wrap_pi
 from autopilot.types import TrajectorySetpoint, Vec3, VehicleState
@@ -25,6 +31,8 @@ class Navigator:
         ]
         self.position_goal = PositionGoal(ZERO3, None, None, None, None)
         self.attitude_goal = AttitudeGoal(ZERO3)
+        self._position_goal_age = 0.0
+        self._attitude_goal_age = 0.0
 
     def reset(self, state: VehicleState) -> None:
         """Start the references at the vehicle's state, at rest (on arming)."""
@@ -35,11 +43,13 @@ class Navigator:
         self.attitude_goal = AttitudeGoal((0.0, 0.0, state.euler[2]))
 
     def hold_here(self, state: VehicleState) -> None:
-        """Hold the reference's current position; keep the attitude goal (it may be tilted)."""
+        """Hold the reference's current position; keep the attitude goal (it may be tilted), at rest."""
         self.position_goal = PositionGoal(self.pos_ref.pos, None, None, None, None)
+        self.attitude_goal = self.attitude_goal._replace(euler_rate=None)
 
     def set_position_goal(self, goal: PositionGoal) -> None:
         self.position_goal = goal
+        self._position_goal_age = 0.0
         if goal.yaw is not None:
             r, p, _ = self.attitude_goal.euler
             self.attitude_goal = AttitudeGoal((r, p, goal.yaw))
@@ -47,10 +57,17 @@ class Navigator:
     def set_attitude_goal(self, goal: AttitudeGoal) -> None:
         r, p, y = goal.euler
         lim = self.max_tilt
-        self.attitude_goal = AttitudeGoal((max(-lim, min(lim, r)), max(-lim, min(lim, p)), wrap_pi(y)))
+        self.attitude_goal = AttitudeGoal((max(-lim, min(lim, r)), max(-lim, min(lim, p)), wrap_pi(y)),
+                                          goal.euler_rate)
+        self._attitude_goal_age = 0.0
 
     def set_vertical_speed_limit(self, v_max: float | None) -> None:
         self.pos_ref.set_speed_limit(2, v_max)
+
+    def set_speed_limits(self, v_ned: Vec3 | None) -> None:
+        """Per-axis cruise speeds (m/s) of the reference; None restores the defaults."""
+        for i in range(3):
+            self.pos_ref.set_speed_limit(i, None if v_ned is None else v_ned[i])
 
     def step(self, dt: float) -> TrajectorySetpoint:
         g = self.position_goal
@@ -64,7 +81,16 @@ class Navigator:
             pos = ref.pos
             if g.vel_ned is None:
                 vel = ref.vel
-        ref.step(dt, pos, vel, acc)
+        if g.pos_ned is not None and g.vel_ned is not None and g.acc_ned is not None:
+            ref.step_trajectory(dt, pos, vel, acc)
+        else:
+            ref.step(dt, pos, vel, acc)
+        # a streamed trajectory moves on between its messages: dead-reckon it to the next tick
+        if self._position_goal_age < MAX_PROPAGATION_S:
+            self._position_goal_age += dt
+            self.position_goal = propagate_position(g, dt)
+        elif g.pos_ned is not None and (g.vel_ned is not None or g.acc_ned is not None):
+            self.position_goal = g._replace(vel_ned=None, acc_ned=None)  # stale stream: stop there
 
         if g.yaw is None and g.yaw_rate is not None:
             r, p, y = self.attitude_goal.euler
@@ -72,8 +98,14 @@ class Navigator:
         euler = self.attitude_goal.euler
         yaw_t = unwrap_near(euler[2], self.att_ref[2].p)
         targets = (euler[0], euler[1], yaw_t)
-        for ax, target in zip(self.att_ref, targets, strict=True):
-            ax.step(dt, target)
+        rates = self.attitude_goal.euler_rate or ZERO3
+        for ax, target, rate in zip(self.att_ref, targets, rates, strict=True):
+            ax.step(dt, target, rate)
+        if self._attitude_goal_age < MAX_PROPAGATION_S:
+            self._attitude_goal_age += dt
+            self.attitude_goal = propagate_attitude(self.attitude_goal, dt)
+        elif self.attitude_goal.euler_rate is not None:
+            self.attitude_goal = self.attitude_goal._replace(euler_rate=None)
         a0, a1, a2 = self.att_ref
         return TrajectorySetpoint(
             ref.pos, ref.vel, ref.acc,

@@ -40,17 +40,46 @@ class AxisReference:
         self.p += dt * self.v
 
 
+LOCK_POS_M = 0.01  # a streamed trajectory this close to the reference is passed through as is
+LOCK_VEL_M_S = 0.05
+LOCK_ACC_M_S2 = 0.5
+
+
 class Reference3:
-    """Three axes sharing a bandwidth; optional per-axis speed limits."""
+    """Three axes sharing a bandwidth; optional per-axis speed limits.
+
+    A full trajectory target (position, velocity and acceleration, as a scenario or an offboard
+    planner streams it) is already smooth: once the reference has converged onto it, it is
+    followed exactly instead of being filtered again (filtering would lag it by ~jerk / w^3).
+    A jump in the stream, or a target beyond the speed / acceleration limits, is smoothed.
+    """
 
     def __init__(self, w: float, v_max: float, a_max: float) -> None:
         self.axes = (AxisReference(w, v_max, a_max), AxisReference(w, v_max, a_max),
                      AxisReference(w, v_max, a_max))
         self.default_v_max = v_max
+        self.locked = False
 
     def reset(self, p0: tuple[float, float, float]) -> None:
+        self.locked = False
         for ax, p in zip(self.axes, p0, strict=True):
             ax.reset(p)
+
+    def step_trajectory(self, dt: float, p_t: tuple[float, float, float], v_t: tuple[float, float, float],
+                        a_t: tuple[float, float, float]) -> None:
+        within_limits = all(abs(v_t[i]) <= ax.v_max and abs(a_t[i]) <= ax.a_max for i, ax in enumerate(self.axes))
+        close = all(
+            abs(p_t[i] - ax.p) <= LOCK_POS_M + abs(v_t[i]) * dt
+            and abs(v_t[i] - ax.v) <= LOCK_VEL_M_S + abs(a_t[i]) * dt
+            and abs(a_t[i] - ax.a) <= LOCK_ACC_M_S2
+            for i, ax in enumerate(self.axes)
+        )
+        self.locked = within_limits and close
+        if not self.locked:
+            self.step(dt, p_t, v_t, a_t)
+            return
+        for i, ax in enumerate(self.axes):
+            ax.p, ax.v, ax.a = p_t[i], v_t[i], a_t[i]
 
     def set_speed_limit(self, axis: int, v_max: float | None) -> None:
         self.axes[axis].v_max = self.default_v_max if v_max is None else v_max

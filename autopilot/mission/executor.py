@@ -1,0 +1,250 @@
+"""AUTO.MISSION: fly the stored mission step by step on the Navigator.
+
+A waypoint is reached within its acceptance radius (and yaw, when it sets one) and after
+its hold time; DO steps take effect at once; each finished item is reported with
+MISSION_ITEM_REACHED and the mission moves on. The attitude of the last SET_ATTITUDE step
+is held on the following legs. The mission starts from the ground, as PX4's does, only
+with a take-off item first (arm and switch in either order). After the last item the
+vehicle holds (AUTO.LOITER), unless that item landed it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from autopilot.commander import ACCEPTED, DENIED, Commander
+from autopilot.guidance.goals import AttitudeGoal
+from autopilot.guidance.orbit import OrbitPath
+from autopilot.mathutil import wrap_pi
+from autopilot.mission.items import command_name
+from autopilot.mission.legs import Speeds, fly_to, follow_orbit, horizontal_distance
+from autopilot.mission.plan import (
+    NAV_STEPS,
+    ChangeSpeed,
+    Land,
+    LoiterTime,
+    OrbitStep,
+    ReturnHome,
+    SetAttitude,
+    Step,
+    Takeoff,
+    Waypoint,
+)
+from autopilot.mission.rtl import ReturnToLaunch
+from autopilot.mission.store import MissionStore
+from autopilot.modes import FlightMode
+from autopilot.types import Vec3, VehicleState
+
+YAW_TOLERANCE_RAD = 0.1
+TAKEOFF_TOLERANCE_M = 0.1
+MAX_STEPS_PER_TICK = 32  # DO items chain within one tick; a loop of them cannot stall the loop
+
+Notify = Callable[[int, str], None]
+
+
+class MissionExecutor:
+    def __init__(self, store: MissionStore, commander: Commander, notify: Notify,
+                 reached: Callable[[int], None], rtl_min_altitude_m: float) -> None:
+        self.store = store
+        self.commander = commander
+        self.nav = commander.nav
+        self.notify = notify
+        self.reached = reached
+        self.rtl_min_altitude = rtl_min_altitude_m
+        self.speeds = Speeds()
+        self.running: int | None = None  # seq whose step has been started
+        self._last_t = 0.0
+        self._arrived_t: float | None = None
+        self._target: Vec3 = (0.0, 0.0, 0.0)
+        self._yaw: float | None = None
+        self._phase = ""
+        self._orbit: OrbitPath | None = None
+        self._rtl: ReturnToLaunch | None = None
+        self._warned_ground = False
+
+    @property
+    def active(self) -> bool:
+        return self.commander.activity is self and self.commander.status.mode == FlightMode.AUTO_MISSION
+
+    # --- mode entry and external changes ------------------------------------------------------
+
+    def enter(self, state: VehicleState, t: float) -> tuple[int, str]:
+        if not self.store.steps:
+            return DENIED, "mission refused: no mission uploaded"
+        if self.store.complete:
+            self.store.restart()
+        if not self.commander.status.flying:
+            first = next((i for i in range(self.store.current, len(self.store.steps))
+                          if isinstance(self.store.steps[i], NAV_STEPS)), None)
+            if first is None or not isinstance(self.store.steps[first], Takeoff):
+                what = "none" if first is None else command_name(self.store.items[first].command)
+                return DENIED, f"mission refused: on the ground it must start with a takeoff (not {what})"
+        self.commander.activity = self
+        self.running = None
+        self.speeds = Speeds()
+        self._last_t = t
+        self._warned_ground = False
+        return ACCEPTED, ""
+
+    def jump(self) -> None:
+        """The current item was set from outside: start it afresh."""
+        self.running = None
+
+    def on_new_mission(self, t: float) -> None:
+        self.running = None
+        if self.active:
+            self.commander.set_mode(FlightMode.AUTO_LOITER, t)
+            self.notify(4, "mission changed: holding")
+
+    # --- per tick -----------------------------------------------------------------------------
+
+    def update(self, t: float, state: VehicleState) -> None:
+        dt = max(0.0, t - self._last_t)
+        self._last_t = t
+        store = self.store
+        if not self.active or store.complete or not store.steps:
+            return
+        st = self.commander.status
+        if not st.armed:
+            if self.running == store.current and self._landing_started():
+                self._finish(t)  # touched down and disarmed: the LAND / RTL item is done
+            return
+        if not st.flying and not isinstance(store.steps[store.current], Takeoff | ChangeSpeed | SetAttitude):
+            if not self._warned_ground:
+                self._warned_ground = True
+                self.notify(4, f"mission: on the ground, item {store.current} is not a takeoff")
+            return
+        for _ in range(MAX_STEPS_PER_TICK):
+            if self.running != store.current:
+                self._start(store.steps[store.current], state)
+                self.running = store.current
+            if not self._run(store.steps[store.current], t, dt, state):
+                return
+            if self._finish(t):
+                return
+
+    def _finish(self, t: float) -> bool:
+        """Report the current item reached and move on; True when the mission is complete."""
+        store = self.store
+        seq = store.current
+        last_step = store.steps[seq]
+        self.reached(seq)
+        store.advance()
+        if not store.complete:
+            return False
+        self.running = None
+        if isinstance(last_step, Land | ReturnHome):
+            self.notify(6, "mission complete")
+        else:
+            self.commander.set_mode(FlightMode.AUTO_LOITER, t)
+            self.notify(6, "mission complete: holding")
+        return True
+
+    def _landing_started(self) -> bool:
+        if self._rtl is not None:
+            return self._rtl.landing
+        return self._phase == "landing"
+
+    # --- steps --------------------------------------------------------------------------------
+
+    def _start(self, step: Step, state: VehicleState) -> None:
+        self._arrived_t = None
+        self._phase = ""
+        self._orbit = None
+        self._rtl = None
+        self._yaw = None
+        ref = self.nav.pos_ref.pos
+        if isinstance(step, Waypoint):
+            self._go(step.pos, step.yaw)
+        elif isinstance(step, Takeoff):
+            self._target = (ref[0], ref[1], step.z)
+            if self.commander.status.flying:
+                self._go(self._target, step.yaw)
+            else:
+                self.commander.begin_climb(state, -step.z)
+                self._set_yaw(step.yaw)
+        elif isinstance(step, LoiterTime):
+            z = ref[2] if step.z is None else step.z
+            self._go(step.pos if step.pos is not None else (ref[0], ref[1], z), None)
+        elif isinstance(step, Land):
+            self._set_yaw(step.yaw)
+            if step.xy is not None and horizontal_distance(ref, (step.xy[0], step.xy[1], 0.0)) > 0.05:
+                self._phase = "goto"
+                self._go((step.xy[0], step.xy[1], ref[2]), step.yaw)
+            else:
+                self._begin_landing(state)
+        elif isinstance(step, ReturnHome):
+            self._rtl = ReturnToLaunch(self.commander, self.rtl_min_altitude, self.notify)
+            self._rtl.start(state)
+        elif isinstance(step, OrbitStep):
+            centre = step.centre if step.centre is not None else (ref[0], ref[1])
+            z = ref[2] if step.z is None else step.z
+            self._orbit = OrbitPath(centre, z, step.radius_m, step.speed_m_s, step.yaw_behaviour, step.angle_rad,
+                                    ref, self.nav.attitude_goal.euler[2])
+        elif isinstance(step, ChangeSpeed):
+            self._change_speed(step)
+        elif isinstance(step, SetAttitude):
+            yaw = self.nav.attitude_goal.euler[2] if step.yaw is None else step.yaw
+            self.nav.set_attitude_goal(AttitudeGoal((step.roll, step.pitch, yaw)))
+
+    def _run(self, step: Step, t: float, dt: float, state: VehicleState) -> bool:
+        """Advance the step; True when it is done."""
+        if isinstance(step, Waypoint):
+            return self._arrive(t, state, step.radius_m, step.hold_s)
+        if isinstance(step, LoiterTime):
+            return self._arrive(t, state, step.radius_m, step.seconds)
+        if isinstance(step, Takeoff):
+            done = (abs(state.pos_ned[2] - step.z) < TAKEOFF_TOLERANCE_M and abs(state.vel_ned[2]) < 0.3
+                    and self._yaw_ok(state))
+            if done:
+                self.nav.set_speed_limits(None)
+            return done
+        if isinstance(step, Land):
+            if self._phase == "goto" and self._arrive(t, state, 0.2, 0.0):
+                self._begin_landing(state)
+            return False  # done when the commander has disarmed after touchdown (see update)
+        if isinstance(step, ReturnHome):
+            assert self._rtl is not None
+            self._rtl.update(t, state)
+            return False
+        if isinstance(step, OrbitStep):
+            assert self._orbit is not None
+            follow_orbit(self.nav, self._orbit, dt)
+            return self._orbit.done
+        return True  # DO steps act at their start
+
+    def _go(self, target: Vec3, yaw: float | None) -> None:
+        self._target = target
+        self._yaw = yaw
+        fly_to(self.nav, target, self.speeds, yaw)
+
+    def _set_yaw(self, yaw: float | None) -> None:
+        self._yaw = yaw
+        if yaw is not None:
+            r, p, _ = self.nav.attitude_goal.euler
+            self.nav.set_attitude_goal(AttitudeGoal((r, p, yaw)))
+
+    def _yaw_ok(self, state: VehicleState) -> bool:
+        return self._yaw is None or abs(wrap_pi(state.euler[2] - self._yaw)) < YAW_TOLERANCE_RAD
+
+    def _arrive(self, t: float, state: VehicleState, radius: float, hold_s: float) -> bool:
+        if self._arrived_t is None:
+            if math.dist(state.pos_ned, self._target) > radius or not self._yaw_ok(state):
+                return False
+            self._arrived_t = t
+        return t - self._arrived_t >= hold_s
+
+    def _begin_landing(self, state: VehicleState) -> None:
+        self._phase = "landing"
+        self.commander.begin_land(state)
+
+    def _change_speed(self, step: ChangeSpeed) -> None:
+        if step.speed is not None and math.isnan(step.speed):
+            return
+        if step.axis == "path":
+            self.speeds = self.speeds._replace(path=step.speed)
+        elif step.axis == "climb":
+            self.speeds = self.speeds._replace(climb=step.speed)
+        else:
+            self.speeds = self.speeds._replace(descent=step.speed)

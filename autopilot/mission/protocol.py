@@ -1,0 +1,187 @@
+"""The MAVLink mission microservice, vehicle side, for mission_type MISSION.
+
+Upload (the vehicle requests): MISSION_COUNT -> MISSION_REQUEST_INT(i) -> MISSION_ITEM_INT
+... -> MISSION_ACK. An item with the wrong seq is dropped and the expected one re-requested
+at once; a request not answered within REQUEST_TIMEOUT_S is sent again, up to MAX_RETRIES
+times, then the upload is cancelled. All on the autopilot clock (sim time in lockstep).
+Each item is validated on arrival: the first bad one ends the upload with its error code
+and a STATUSTEXT; the previous mission stays. A client that sends MISSION_ITEM is answered
+with MISSION_REQUEST from then on. MISSION_COUNT 0 clears.
+
+Download (the ground station requests): MISSION_REQUEST_LIST -> MISSION_COUNT, then each
+MISSION_REQUEST_INT / MISSION_REQUEST is answered from the stored mission. The ground
+station drives retries there, so the vehicle keeps no download state.
+
+Fence and rally are not supported: downloads report 0 items, uploads get UNSUPPORTED.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from autopilot.mission.items import WireItem, from_message, to_message
+from autopilot.mission.plan import ItemRejected, Step
+from autopilot.mission.store import MAX_ITEMS, MissionStore
+from mavlink_dialect import mavlink as ml
+
+REQUEST_TIMEOUT_S = 0.25  # per item, as the mission protocol specifies
+MAX_RETRIES = 5
+
+Send = Callable[[Any], None]
+Notify = Callable[[int, str], None]
+Validate = Callable[[WireItem], Step]
+Peer = tuple[int, int]
+
+
+@dataclass
+class Upload:
+    peer: Peer
+    count: int
+    use_int: bool = True
+    items: list[WireItem] = field(default_factory=list)
+    steps: list[Step] = field(default_factory=list)
+    last_request_t: float = 0.0
+    retries: int = 0
+
+
+def peer_of(msg: Any) -> Peer:
+    return (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
+
+
+class MissionProtocol:
+    def __init__(self, store: MissionStore, send: Send, notify: Notify, validate: Validate,
+                 on_new_mission: Callable[[], None]) -> None:
+        self.store = store
+        self.send = send
+        self.notify = notify
+        self.validate = validate
+        self.on_new_mission = on_new_mission
+        self.upload: Upload | None = None
+        self._last_done: tuple[Peer, int] | None = None  # (peer, count) of the last finished upload
+        self.rerequests = 0
+        self.timeouts = 0
+
+    # --- replies --------------------------------------------------------------------------
+
+    def _ack(self, peer: Peer, result: int, mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> None:
+        self.send(ml.MAVLink_mission_ack_message(peer[0], peer[1], result, mission_type))
+
+    def _request(self, up: Upload, t: float) -> None:
+        seq = len(up.items)
+        up.last_request_t = t
+        if up.use_int:
+            self.send(ml.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], seq,
+                                                             ml.MAV_MISSION_TYPE_MISSION))
+        else:
+            self.send(ml.MAVLink_mission_request_message(up.peer[0], up.peer[1], seq, ml.MAV_MISSION_TYPE_MISSION))
+
+    # --- upload -----------------------------------------------------------------------------
+
+    def on_count(self, msg: Any, t: float) -> None:
+        peer = peer_of(msg)
+        mtype = int(msg.mission_type)
+        if mtype != ml.MAV_MISSION_TYPE_MISSION:
+            self._ack(peer, ml.MAV_MISSION_UNSUPPORTED, mtype)
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} (fence/rally) not supported")
+            return
+        if self.upload is not None and self.upload.peer != peer:
+            self._ack(peer, ml.MAV_MISSION_DENIED)
+            self.notify(ml.MAV_SEVERITY_WARNING, "mission upload refused: another upload in progress")
+            return
+        count = int(msg.count)
+        if count > MAX_ITEMS:
+            self.upload = None
+            self._ack(peer, ml.MAV_MISSION_NO_SPACE)
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission refused: {count} items, at most {MAX_ITEMS}")
+            return
+        if count == 0:
+            self.upload = None
+            self.store.clear()
+            self.on_new_mission()
+            self._ack(peer, ml.MAV_MISSION_ACCEPTED)
+            return
+        # a repeated MISSION_COUNT (our first request was lost) restarts the upload
+        self.upload = Upload(peer, count)
+        self._request(self.upload, t)
+
+    def on_item(self, msg: Any, t: float) -> None:
+        if int(msg.mission_type) != ml.MAV_MISSION_TYPE_MISSION:
+            return
+        peer = peer_of(msg)
+        up = self.upload
+        if up is None or up.peer != peer:
+            if self._last_done == (peer, int(msg.seq) + 1):  # our final ACK was lost: repeat it
+                self._ack(peer, ml.MAV_MISSION_ACCEPTED)
+            return
+        if msg.get_type() == "MISSION_ITEM":
+            up.use_int = False  # an old client: speak MISSION_REQUEST to it
+        expected = len(up.items)
+        seq = int(msg.seq)
+        if seq != expected:
+            if seq > expected:  # one went missing or they arrive out of order: ask again now
+                self.rerequests += 1
+                self._request(up, t)
+            return  # a duplicate of one we have: the timer re-requests if needed
+        item = from_message(msg)
+        try:
+            step = self.validate(item)
+        except ItemRejected as e:
+            self.upload = None
+            self._ack(peer, e.code)
+            self.notify(ml.MAV_SEVERITY_WARNING, str(e))
+            return
+        up.items.append(item)
+        up.steps.append(step)
+        up.retries = 0
+        if len(up.items) < up.count:
+            self._request(up, t)
+            return
+        self.upload = None
+        self.store.replace(up.items, up.steps)
+        self._last_done = (peer, up.count)
+        self._ack(peer, ml.MAV_MISSION_ACCEPTED)
+        self.notify(ml.MAV_SEVERITY_INFO, f"mission accepted: {up.count} items")
+        self.on_new_mission()
+
+    def tick(self, t: float) -> None:
+        up = self.upload
+        if up is None or t - up.last_request_t < REQUEST_TIMEOUT_S:
+            return
+        if up.retries >= MAX_RETRIES:
+            self.upload = None
+            self.timeouts += 1
+            self._ack(up.peer, ml.MAV_MISSION_OPERATION_CANCELLED)
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission upload timed out waiting for item {len(up.items)}")
+            return
+        up.retries += 1
+        self._request(up, t)
+
+    # --- download, clear, current ------------------------------------------------------------
+
+    def on_request_list(self, msg: Any) -> None:
+        peer = peer_of(msg)
+        mtype = int(msg.mission_type)
+        count = len(self.store) if mtype == ml.MAV_MISSION_TYPE_MISSION else 0
+        self.send(ml.MAVLink_mission_count_message(peer[0], peer[1], count, mtype))
+
+    def on_request(self, msg: Any) -> None:
+        peer = peer_of(msg)
+        mtype = int(msg.mission_type)
+        seq = int(msg.seq)
+        if mtype != ml.MAV_MISSION_TYPE_MISSION or not 0 <= seq < len(self.store):
+            self._ack(peer, ml.MAV_MISSION_INVALID_SEQUENCE, mtype)
+            return
+        item = self.store.items[seq]
+        as_int = msg.get_type() == "MISSION_REQUEST_INT"
+        self.send(to_message(item, peer, seq == self.store.current, as_int))
+
+    def on_clear_all(self, msg: Any) -> None:
+        peer = peer_of(msg)
+        mtype = int(msg.mission_type)
+        if mtype in (ml.MAV_MISSION_TYPE_MISSION, ml.MAV_MISSION_TYPE_ALL):
+            self.upload = None
+            self.store.clear()
+            self.on_new_mission()
+        self._ack(peer, ml.MAV_MISSION_ACCEPTED, mtype)  # fence and rally are empty: cleared

@@ -1,0 +1,101 @@
+"""Parameters of guidance, commander failsafes and the loop itself (not pluggable stages).
+
+Guidance values go into the navigator's reference models and the commander as soon as they
+are set; a reference already moving keeps its state and follows the new limits from the next
+tick. Names follow PX4 where the meaning is the same (MIS_TAKEOFF_ALT, MPC_TKO_SPEED, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from autopilot.params.spec import Apply, ParamSpec
+from autopilot.params.stages import spec
+
+if TYPE_CHECKING:
+    from autopilot.app import Autopilot
+
+
+def _each(axes: Callable[[], Any], attr: str) -> Apply:
+    def apply(v: float) -> None:
+        for ax in axes():
+            setattr(ax, attr, v)
+
+    return apply
+
+
+def guidance_params(ap: Autopilot) -> list[ParamSpec]:
+    g = {k: float(v) for k, v in ap.airframe.autopilot.guidance.items()}
+
+    def pos_axes() -> Any:
+        return ap.navigator.pos_ref.axes
+
+    def att_axes() -> Any:
+        return ap.navigator.att_ref
+
+    def max_speed(v: float) -> None:
+        ref = ap.navigator.pos_ref
+        old, ref.default_v_max = ref.default_v_max, v
+        for ax in ref.axes:
+            if ax.v_max == old:  # an axis under a temporary limit (take-off, landing) keeps it
+                ax.v_max = v
+
+    def commander(attr: str) -> Apply:
+        def apply(v: float) -> None:
+            setattr(ap.commander, attr, v)
+
+        return apply
+
+    def navigator(attr: str) -> Apply:
+        def apply(v: float) -> None:
+            setattr(ap.navigator, attr, v)
+
+        return apply
+
+    def src(key: str) -> str:
+        return f"guidance.{key}"
+
+    return [
+        spec("GUID_POS_BW", g["position_bandwidth_rad_s"], 0.1, 20.0,
+             "Position reference model bandwidth (triple pole) that smooths step setpoints",
+             _each(pos_axes, "w"), unit="rad/s", source=src("position_bandwidth_rad_s")),
+        spec("GUID_ATT_BW", g["attitude_bandwidth_rad_s"], 0.1, 30.0, "Attitude reference model bandwidth",
+             _each(att_axes, "w"), unit="rad/s", source=src("attitude_bandwidth_rad_s")),
+        spec("GUID_MAX_SPD", g["max_speed_m_s"], 0.1, 20.0, "Cruise speed limit of the position reference",
+             max_speed, unit="m/s", source=src("max_speed_m_s")),
+        spec("GUID_MAX_ACC", g["max_accel_m_s2"], 0.1, 20.0, "Acceleration limit of the position reference",
+             _each(pos_axes, "a_max"), unit="m/s^2", source=src("max_accel_m_s2")),
+        spec("GUID_MAX_RATE", g["max_rate_rad_s"], 0.05, 5.0, "Euler-rate limit of the attitude reference",
+             _each(att_axes, "v_max"), unit="rad/s", source=src("max_rate_rad_s")),
+        spec("GUID_MAX_ANGACC", g["max_ang_accel_rad_s2"], 0.1, 30.0,
+             "Euler-acceleration limit of the attitude reference", _each(att_axes, "a_max"), unit="rad/s^2",
+             source=src("max_ang_accel_rad_s2")),
+        spec("GUID_MAX_TILT", g["max_tilt_setpoint_rad"], 0.0, 1.2,
+             "Largest roll / pitch an attitude setpoint may ask for", navigator("max_tilt"), unit="rad",
+             source=src("max_tilt_setpoint_rad")),
+        spec("MIS_TAKEOFF_ALT", g["takeoff_altitude_m"], 0.5, 100.0,
+             "Take-off altitude when NAV_TAKEOFF gives none (NaN param7)", commander("takeoff_alt"), unit="m",
+             source=src("takeoff_altitude_m")),
+        spec("MPC_TKO_SPEED", g["takeoff_speed_m_s"], 0.1, 5.0, "Climb speed of a take-off",
+             commander("takeoff_speed"), unit="m/s", source=src("takeoff_speed_m_s")),
+        spec("MPC_LAND_SPEED", g["land_speed_m_s"], 0.1, 3.0, "Descent speed of a landing",
+             commander("land_speed"), unit="m/s", source=src("land_speed_m_s")),
+    ]
+
+
+def failsafe_params(ap: Autopilot) -> list[ParamSpec]:
+    f = ap.airframe.autopilot.failsafe
+
+    def timeout(v: float) -> None:
+        ap.commander.offboard_timeout = v
+
+    return [spec("COM_OF_LOSS_T", float(f["offboard_loss_timeout_s"]), 0.05, 60.0,
+                 "Offboard setpoint stream silent this long (vehicle time): hold position", timeout, unit="s",
+                 source="failsafe.offboard_loss_timeout_s")]
+
+
+def system_params(ap: Autopilot) -> list[ParamSpec]:
+    return [spec("SYS_LOOP_HZ", ap.loop_rate_hz, 50.0, 2000.0,
+                 "Control loop (and lockstep) rate; read-only: set it in the airframe file or with --loop-rate",
+                 None, unit="Hz", source="loop_rate_hz")]

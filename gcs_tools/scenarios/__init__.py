@@ -1,0 +1,1 @@
+"""Paper 000's three experiments, flown through the SIL stack by an external ground station."""
