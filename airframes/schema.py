@@ -348,7 +348,8 @@ def parse_airframe(raw: Any, source: Path) -> Airframe:
 
 
 def available_airframes() -> list[str]:
-    return sorted(p.stem for p in AIRFRAME_DIR.glob("*.yaml"))
+    # <airframe>.params.yaml beside an airframe is its parameter overlay (autopilot/params), not an airframe
+    return sorted(p.stem for p in AIRFRAME_DIR.glob("*.yaml") if not p.name.endswith(".params.yaml"))
 
 
 def airframe_path(name_or_path: str | Path) -> Path:

@@ -92,8 +92,8 @@ autopilot:
     max_rate_rad_s: 1.0
     max_ang_accel_rad_s2: 3.0
     takeoff_altitude_m: 2.5
-    takeoff_speed_m_s: 1.0
-    land_speed_m_s: 0.5
+    takeoff_speed_m_s: 1.5             # PX4's MPC_TKO_SPEED
+    land_speed_m_s: 0.7                # PX4's MPC_LAND_SPEED
     max_tilt_setpoint_rad: 0.6
   failsafe:
     offboard_loss_timeout_s: 0.5

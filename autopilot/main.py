@@ -172,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         print(f"tri-autopilot: {airframe.name}, {'real time' if args.realtime else 'lockstep'}, "
               f"loop {ap.loop_rate_hz:.0f} Hz, sim tcp:{host}:{port}", flush=True)
+        print(f"tri-autopilot: parameters {params_file} ({len(ap.params.store.changed())} differ from the airframe), "
+              f"signing {'on' if gcs.signing.enabled else 'off'}", flush=True)
     rc = 0
     stats = None
     try:

@@ -11,7 +11,12 @@ import socket
 import time
 from typing import Any
 
-from mavlink_dialect import new_mav
+from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_parser import FastParser
+
+# decoded by the lean path: the batch the simulator sends every period
+HOT_MESSAGES = (mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_hil_state_quaternion_message,
+                mavlink.MAVLink_tri_local_truth_message, mavlink.MAVLink_tri_actuator_state_message)
 
 SIM_LINK_SYSID, SIM_LINK_COMPID = 1, 1
 
@@ -35,7 +40,7 @@ class SimClient:
                 time.sleep(0.1)
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.mav = new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID)
-        self.parser = new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID)
+        self.parser = FastParser(HOT_MESSAGES, new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID))
         self.bad_frames = 0
 
     def set_timeout(self, seconds: float | None) -> None:

@@ -40,8 +40,10 @@ class GroundStation:
     def __init__(self, device: str = "udpin:0.0.0.0:14550", source_system: int = 255,
                  source_component: int = 190, link_timeout_s: float = 30.0, signing_key: bytes | None = None) -> None:
         self.conn = mavutil_connection(device, source_system=source_system, source_component=source_component)
+        self.signing = signing_key is not None
         if signing_key is not None:  # MAVLink 2 signing: sign what we send, drop unsigned frames we receive
             self.conn.setup_signing(signing_key, sign_outgoing=True)
+        self.vehicle_signs = False  # its HEARTBEAT arrives signed
         port = getattr(self.conn, "port", None)
         if isinstance(port, socket.socket):  # telemetry at loop rate in lockstep bursts: a deep buffer
             with contextlib.suppress(OSError):
@@ -64,7 +66,7 @@ class GroundStation:
     def pump(self, timeout_s: float = 0.05) -> int:
         """Read every pending message (waiting up to timeout_s for the first); returns how many."""
         n = 0
-        msg = self.conn.recv_match(blocking=True, timeout=timeout_s)
+        msg = self.conn.recv_match(blocking=True, timeout=timeout_s) if timeout_s > 0 else self.conn.recv_match()
         while msg is not None:
             self._on(msg)
             n += 1
@@ -77,6 +79,8 @@ class GroundStation:
             return
         if msg.get_srcSystem() == self.target_system and msg.get_srcComponent() == self.target_component:
             self.latest[kind] = msg
+            if kind == "HEARTBEAT":
+                self.vehicle_signs = bool(msg.get_msgbuf()[2] & ml.MAVLINK_IFLAG_SIGNED)
             tb = getattr(msg, "time_boot_ms", None)
             if tb is not None and tb > self.time_boot_ms:
                 self.time_boot_ms = tb
@@ -86,6 +90,13 @@ class GroundStation:
             self.acks.append(msg)
         for fn in self.listeners:
             fn(msg)
+
+    @property
+    def unsigned_hint(self) -> str:
+        """Why the vehicle may be ignoring us, for error messages."""
+        if self.vehicle_signs and not self.signing:
+            return " (the vehicle signs its messages and ignores unsigned ones: give its --signing-key-file)"
+        return ""
 
     def wait_heartbeat(self) -> Any:
         deadline = time.monotonic() + self.link_timeout
@@ -132,7 +143,22 @@ class GroundStation:
                 for a in self.acks:
                     if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
                         return int(a.result)
-        raise GcsError(f"no COMMAND_ACK for command {cmd}")
+        raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
+
+    def command_int(self, cmd: int, frame: int, p1: float, p2: float, p3: float, p4: float, x: int, y: int,
+                    z: float, retries: int = 3, ack_timeout_s: float = 1.5) -> int:
+        """COMMAND_INT: x, y are degE7 in global frames, metres * 1e4 in MAV_FRAME_LOCAL_NED."""
+        for _ in range(retries + 1):
+            self.acks.clear()
+            self.conn.mav.command_int_send(self.target_system, self.target_component, frame, cmd, 0, 0,
+                                           p1, p2, p3, p4, x, y, z)
+            deadline = time.monotonic() + ack_timeout_s
+            while time.monotonic() < deadline:
+                self.pump(0.05)
+                for a in self.acks:
+                    if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
+                        return int(a.result)
+        raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
 
     def require(self, cmd: int, *params: float, what: str) -> None:
         result = self.command(cmd, *params)

@@ -168,9 +168,14 @@ def fly(gs: GroundStation, timeout_s: float, progress: Callable[[str], None] = p
     mission is complete (and, if it landed, the vehicle has disarmed)."""
     inbox = MissionInbox(gs)
     try:
-        gs.wait_until(lambda: "MISSION_CURRENT" in gs.latest, 5.0, "MISSION_CURRENT")
-        if gs.latest["MISSION_CURRENT"].total == 0:
-            raise GcsError("mission fly: the vehicle has no mission (upload one first)")
+        def has_mission() -> bool:
+            cur = gs.latest.get("MISSION_CURRENT")
+            return cur is not None and cur.total > 0
+
+        try:  # MISSION_CURRENT comes at 1 Hz and right after an upload
+            gs.wait_until(has_mission, 2.0, "a mission on the vehicle")
+        except GcsError as e:
+            raise GcsError("the vehicle has no mission (upload one first)") from e
         if not gs.armed:
             gs.arm()
         gs.set_mode(*PX4_MISSION)
@@ -180,7 +185,7 @@ def fly(gs: GroundStation, timeout_s: float, progress: Callable[[str], None] = p
             cur = gs.latest["MISSION_CURRENT"]
             if cur.seq != shown["seq"]:
                 shown["seq"] = cur.seq
-                progress(f"t {gs.t:7.2f}  item {cur.seq + 1}/{cur.total}")
+                progress(f"t {gs.t:7.2f}  current item {cur.seq} of {cur.total}")
             for seq in inbox.reached[shown["reached"]:]:
                 progress(f"t {gs.t:7.2f}  reached item {seq}")
             shown["reached"] = len(inbox.reached)

@@ -30,6 +30,12 @@ def _from_target(gs: GroundStation, msg: Any) -> bool:
     return msg.get_srcSystem() == gs.target_system and msg.get_srcComponent() == gs.target_component
 
 
+def _drain(gs: GroundStation) -> None:
+    """Handle what is already queued: a PARAM_VALUE broadcast earlier (say, for another client's
+    download) must not pass for the answer to the request about to go out."""
+    gs.pump(0.0)
+
+
 def _wait_value(gs: GroundStation, name: str, first_notice: int, timeout_s: float) -> Any:
     """The next PARAM_VALUE for name, or None; raises on the vehicle's 'no parameter' notice."""
     got: list[Any] = []
@@ -53,12 +59,13 @@ def _wait_value(gs: GroundStation, name: str, first_notice: int, timeout_s: floa
 def param_get(gs: GroundStation, name: str, retries: int = 3, timeout_s: float = 1.0) -> float:
     name = name.upper()
     for _ in range(retries + 1):
+        _drain(gs)
         first = len(gs.statustexts)
         gs.conn.mav.param_request_read_send(gs.target_system, gs.target_component, name.encode(), -1)
         msg = _wait_value(gs, name, first, timeout_s)
         if msg is not None:
             return float(msg.param_value)
-    raise ParamError(f"no PARAM_VALUE for {name}")
+    raise ParamError(f"no PARAM_VALUE for {name}{gs.unsigned_hint}")
 
 
 def param_set(gs: GroundStation, name: str, value: float, retries: int = 3, timeout_s: float = 1.0) -> float:
@@ -67,6 +74,7 @@ def param_set(gs: GroundStation, name: str, value: float, retries: int = 3, time
     if not math.isfinite(value):
         raise ParamError(f"{name}: value must be finite")
     for _ in range(retries + 1):
+        _drain(gs)
         first = len(gs.statustexts)
         gs.conn.mav.param_set_send(gs.target_system, gs.target_component, name.encode(), value,
                                    ml.MAV_PARAM_TYPE_REAL32)
@@ -79,7 +87,7 @@ def param_set(gs: GroundStation, name: str, value: float, retries: int = 3, time
         reasons = [t for t in gs.statustexts[first:] if t.startswith(name)]
         why = reasons[-1] if reasons else "refused"
         raise ParamError(f"{why} (the value stays {msg.param_value:g})")
-    raise ParamError(f"no PARAM_VALUE answered PARAM_SET {name}")
+    raise ParamError(f"no PARAM_VALUE answered PARAM_SET {name}{gs.unsigned_hint}")
 
 
 def param_list(gs: GroundStation, timeout_s: float = 20.0, quiet_s: float = 0.5) -> dict[str, float]:
@@ -96,6 +104,7 @@ def param_list(gs: GroundStation, timeout_s: float = 20.0, quiet_s: float = 0.5)
         if int(msg.param_index) != UNKNOWN_INDEX:
             by_index[int(msg.param_index)] = (msg.param_id, float(msg.param_value))
 
+    _drain(gs)
     gs.listeners.append(on)
     try:
         gs.conn.mav.param_request_list_send(gs.target_system, gs.target_component)
@@ -103,7 +112,7 @@ def param_list(gs: GroundStation, timeout_s: float = 20.0, quiet_s: float = 0.5)
         while not (count and len(by_index) >= count[0]):
             if time.monotonic() > deadline:
                 have = f"{len(by_index)} of {count[0]}" if count else "none"
-                raise ParamError(f"parameter download incomplete after {timeout_s:.0f} s: {have}")
+                raise ParamError(f"parameter download incomplete after {timeout_s:.0f} s: {have}{gs.unsigned_hint}")
             gs.pump(0.05)
             if time.monotonic() - last_rx[0] > quiet_s:
                 last_rx[0] = time.monotonic()

@@ -14,7 +14,8 @@ import socket
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
-from mavlink_dialect import new_mav
+from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_parser import FastParser
 
 SIM_SYSTEM_ID = 1
 SIM_COMPONENT_ID = 25
@@ -126,13 +127,18 @@ class TcpServerTransport:
         self._listener.close()
 
 
+def _new_parser() -> FastParser:
+    """The autopilot's answer every period takes the lean decode path; the rest, pymavlink's."""
+    return FastParser([mavlink.MAVLink_hil_actuator_controls_message], new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID))
+
+
 class SimLink:
     """MAVLink 2 framing over a SimTransport; source ids 1/25."""
 
     def __init__(self, transport: SimTransport) -> None:
         self.transport = transport
         self._tx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
-        self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+        self._rx = _new_parser()
         self.bad_frames = 0
         self.frames_received = 0
 
@@ -145,7 +151,7 @@ class SimLink:
         ok = self.transport.wait_for_peer(timeout_s)
         if ok and not was:
             # a new peer: forget any half frame of the old one
-            self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+            self._rx = _new_parser()
         return ok
 
     def pack(self, msg: Any) -> bytes:
@@ -169,7 +175,7 @@ class SimLink:
             msgs = self._rx.parse_buffer(data) or []
         except Exception:  # the parser must never take the loop down; resynchronise from scratch
             self.bad_frames += 1
-            self._rx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+            self._rx = _new_parser()
             return []
         good = []
         for m in msgs:

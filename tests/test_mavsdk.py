@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import math
 
-import pytest
+import mavsdk  # a dev dependency: CI must fail, not skip, when it is missing
+from mavsdk.plugins.action import Action
+from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+from mavsdk.plugins.offboard import Offboard, PositionNedYaw
+from mavsdk.plugins.telemetry import Telemetry
 
 from autopilot.geo import local_to_global
 from gcs_tools.client import GroundStation
 from gcs_tools.sil_session import SilSession, free_udp_port
 from mavlink_dialect import mavlink as ml
-
-mavsdk = pytest.importorskip("mavsdk", minversion="4")
-from mavsdk.plugins.action import Action  # noqa: E402
-from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan  # noqa: E402
-from mavsdk.plugins.offboard import Offboard, PositionNedYaw  # noqa: E402
-from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
 
 HOME = (47.397742, 8.545594, 0.0)  # the autopilot's default home
 SPEED = "4"
@@ -87,7 +85,7 @@ def test_mavsdk_takeoff_offboard_mission_land():
             for point in OFFBOARD_POINTS:
                 offboard.set_position_ned(PositionNedYaw(*point, 0.0))
                 gs.wait_until(lambda p=point: near(gs, p), 30.0, f"offboard point {point}")
-            assert gs.px4_mode == (6, 0)
+            gs.wait_until(lambda: gs.px4_mode == (6, 0), 3.0, "OFFBOARD in HEARTBEAT")
             assert_telemetry_matches_truth(gs, tel)
             offboard.stop()
 
@@ -102,7 +100,7 @@ def test_mavsdk_takeoff_offboard_mission_land():
             seen = [c for c, _ in progress]
             assert all(total == len(MISSION_POINTS) for _, total in progress)
             assert seen == sorted(seen) and set(range(len(MISSION_POINTS) + 1)) <= set(seen), progress
-            assert gs.px4_mode == (4, 3)  # after the last waypoint the vehicle holds
+            gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "AUTO.LOITER after the last waypoint")
             assert_telemetry_matches_truth(gs, tel)
 
             action.land()

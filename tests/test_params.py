@@ -200,3 +200,12 @@ def test_spec_rejects_bad_definitions():
         ParamSpec("MUCH_TOO_LONG_A_NAME", 1.0, 0.0, 2.0, "x", None)
     with pytest.raises(ValueError):
         ParamSpec("OK", 3.0, 0.0, 2.0, "x", None)
+
+
+def test_an_overlay_beside_the_airframe_is_not_an_airframe(tmp_path, monkeypatch):
+    from airframes import schema
+
+    (tmp_path / "x.yaml").write_text("name: x\n")
+    (tmp_path / "x.params.yaml").write_text("FL_SIG2_X: 10\n")
+    monkeypatch.setattr(schema, "AIRFRAME_DIR", tmp_path)
+    assert schema.available_airframes() == ["x"]

@@ -53,10 +53,10 @@ def _run_command(ap: Autopilot, msg: Any, params: tuple[float, ...]) -> None:
         except (ValueError, OverflowError) as e:  # bad numbers in params: refuse, never die
             result, reason = 2, f"command refused: {e}"
     ap.counters["commands"] += 1
+    if reason and result != 0:  # the reason first: a client that stops at the ACK has it already
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
     ap.gcs.send(ml.MAVLink_command_ack_message(msg.command, result, 0, 0, msg.get_srcSystem(),
                                                msg.get_srcComponent()))
-    if reason and result != 0:
-        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
 
 
 @handles("COMMAND_LONG")

@@ -61,9 +61,12 @@ def heartbeat(ap: Autopilot) -> Any:
 @stream("SYS_STATUS", 1.0)
 def sys_status(ap: Autopilot) -> Any:
     healthy = SENSORS_PRESENT if ap.estimator_valid else 0
+    # errors_comm: malformed frames; errors_count1: refused setpoints; errors_count2: frames dropped
+    # by MAVLink 2 signing (unsigned or wrongly signed)
     return ml.MAVLink_sys_status_message(
         SENSORS_PRESENT, SENSORS_PRESENT, healthy, int(ap.load_permille), 16800, -1, 100, 0,
-        min(ap.gcs.rx_bad, 65535), min(ap.counters["setpoints_rejected"], 65535), 0, 0, 0,
+        min(ap.gcs.rx_bad, 65535), min(ap.counters["setpoints_rejected"], 65535),
+        min(ap.gcs.signing.rejected, 65535), 0, 0,
     )
 
 

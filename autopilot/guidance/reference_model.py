@@ -40,9 +40,12 @@ class AxisReference:
         self.p += dt * self.v
 
 
-LOCK_POS_M = 0.01  # a streamed trajectory this close to the reference is passed through as is
-LOCK_VEL_M_S = 0.05
-LOCK_ACC_M_S2 = 0.5
+# A streamed trajectory is passed through as is once the reference has converged onto it (the
+# hand-over then moves the reference by less than these), and stays passed through while each
+# new target continues the last within the looser KEEP bounds (a new message refines the
+# dead-reckoned target by about jerk * message period). Hysteresis: no chattering at the seam.
+LOCK_TOL = (0.001, 0.005, 0.05)  # m, m/s, m/s^2
+KEEP_TOL = (0.01, 0.05, 0.5)
 
 
 class Reference3:
@@ -68,10 +71,11 @@ class Reference3:
     def step_trajectory(self, dt: float, p_t: tuple[float, float, float], v_t: tuple[float, float, float],
                         a_t: tuple[float, float, float]) -> None:
         within_limits = all(abs(v_t[i]) <= ax.v_max and abs(a_t[i]) <= ax.a_max for i, ax in enumerate(self.axes))
+        tp, tv, ta = KEEP_TOL if self.locked else LOCK_TOL
         close = all(
-            abs(p_t[i] - ax.p) <= LOCK_POS_M + abs(v_t[i]) * dt
-            and abs(v_t[i] - ax.v) <= LOCK_VEL_M_S + abs(a_t[i]) * dt
-            and abs(a_t[i] - ax.a) <= LOCK_ACC_M_S2
+            abs(p_t[i] - ax.p) <= tp + abs(v_t[i]) * dt
+            and abs(v_t[i] - ax.v) <= tv + abs(a_t[i]) * dt
+            and abs(a_t[i] - ax.a) <= ta
             for i, ax in enumerate(self.axes)
         )
         self.locked = within_limits and close

@@ -48,16 +48,16 @@ def _target(ap: Autopilot, p: Params, what: str) -> Vec3 | str:
     north, east, down = ref
     if not (math.isnan(lat) or math.isnan(lon)):
         if not (math.isfinite(lat) and math.isfinite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180):
-            return f"{what} refused: latitude/longitude {lat}, {lon} invalid"
+            return f"{what} refused: lat/lon invalid"
         north, east, _ = global_to_local(ap.home, lat, lon, ap.home[2])
     if not math.isnan(alt):
         if not math.isfinite(alt):
             return f"{what} refused: altitude not finite"
         down = ap.home[2] - alt
     if math.hypot(north, east) > MAX_DISTANCE_M:
-        return f"{what} refused: farther than {MAX_DISTANCE_M / 1000:.0f} km from home"
+        return f"{what} refused: farther than {MAX_DISTANCE_M / 1000:.0f} km"
     if not MIN_ALTITUDE_M <= -down <= MAX_ALTITUDE_M:
-        return f"{what} refused: altitude {-down:.1f} m above home outside [{MIN_ALTITUDE_M}, {MAX_ALTITUDE_M:.0f}]"
+        return f"{what} refused: altitude {-down:g} m out of range"
     return (north, east, down)
 
 
@@ -74,7 +74,7 @@ def do_reposition(ap: Autopilot, p: Params) -> tuple[int, str]:
     elif speed <= MAX_MISSION_SPEED_M_S:
         speed_or_default = speed
     else:
-        return DENIED, f"reposition refused: speed {speed} above {MAX_MISSION_SPEED_M_S} m/s"
+        return DENIED, f"reposition refused: speed {speed:g} m/s too high"
     target = _target(ap, p, "reposition")
     if isinstance(target, str):
         return DENIED, target

@@ -17,7 +17,6 @@ from autopilot.commander import ACCEPTED, DENIED, Commander
 from autopilot.guidance.goals import AttitudeGoal
 from autopilot.guidance.orbit import OrbitPath
 from autopilot.mathutil import wrap_pi
-from autopilot.mission.items import command_name
 from autopilot.mission.legs import Speeds, fly_to, follow_orbit, horizontal_distance
 from autopilot.mission.plan import (
     NAV_STEPS,
@@ -78,8 +77,7 @@ class MissionExecutor:
             first = next((i for i in range(self.store.current, len(self.store.steps))
                           if isinstance(self.store.steps[i], NAV_STEPS)), None)
             if first is None or not isinstance(self.store.steps[first], Takeoff):
-                what = "none" if first is None else command_name(self.store.items[first].command)
-                return DENIED, f"mission refused: on the ground it must start with a takeoff (not {what})"
+                return DENIED, "mission refused: on ground, needs takeoff first"
         self.commander.activity = self
         self.running = None
         self.speeds = Speeds()
@@ -113,7 +111,7 @@ class MissionExecutor:
         if not st.flying and not isinstance(store.steps[store.current], Takeoff | ChangeSpeed | SetAttitude):
             if not self._warned_ground:
                 self._warned_ground = True
-                self.notify(4, f"mission: on the ground, item {store.current} is not a takeoff")
+                self.notify(4, f"mission: on ground, item {store.current} is no takeoff")
             return
         for _ in range(MAX_STEPS_PER_TICK):
             if self.running != store.current:

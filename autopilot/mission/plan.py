@@ -112,7 +112,7 @@ def parse_item(item: WireItem, limits: PlanLimits) -> Step:
     fn = PARSERS.get(item.command)
     if fn is None:
         raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED,
-                           f"mission item {item.seq}: {command_name(item.command)} not supported")
+                           f"item {item.seq}: {command_name(item.command)} not supported")
     return fn(item, limits)
 
 
@@ -137,7 +137,7 @@ def _yaw(item: WireItem, deg: float, code: int) -> float | None:
 def _check_frame(item: WireItem) -> None:
     if item.frame not in GLOBAL_FRAMES and item.frame not in LOCAL_FRAMES:
         raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED_FRAME,
-                           f"item {item.seq} {command_name(item.command)}: frame {item.frame} not supported")
+                           f"item {item.seq} {command_name(item.command)}: frame {item.frame} unsupported")
 
 
 def _altitude_to_z(item: WireItem, limits: PlanLimits) -> float | None:
@@ -166,17 +166,17 @@ def _xy(item: WireItem, limits: PlanLimits) -> XY | None:
         if x == 0.0 and y == 0.0:
             return None
         if not (-90.0 <= x <= 90.0 and -180.0 <= y <= 180.0):
-            raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, f"latitude/longitude {x}, {y} out of range")
+            raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, "lat/lon out of range")
         north, east, _ = global_to_local(limits.home, x, y, limits.home[2])
     if math.hypot(north, east) > MAX_DISTANCE_M:
-        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, f"farther than {MAX_DISTANCE_M / 1000:.0f} km from home")
+        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, f"farther than {MAX_DISTANCE_M / 1000:.0f} km")
     return (north, east)
 
 
 def _check_z(item: WireItem, z: float, lowest: float = MIN_ALTITUDE_M) -> float:
     if not lowest <= -z <= MAX_ALTITUDE_M:
         raise _bad(item, ml.MAV_MISSION_INVALID_PARAM7,
-                   f"altitude {-z:.1f} m above home outside [{lowest}, {MAX_ALTITUDE_M:.0f}]")
+                   f"altitude {-z:g} m out of range")
     return z
 
 
@@ -184,7 +184,7 @@ def _position(item: WireItem, limits: PlanLimits) -> Vec3:
     xy = _xy(item, limits)
     z = _altitude_to_z(item, limits)
     if xy is None or z is None:
-        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, "needs a position and an altitude")
+        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM5_X, "needs position and altitude")
     return (xy[0], xy[1], _check_z(item, z))
 
 
@@ -192,7 +192,7 @@ def _nonneg(item: WireItem, v: float, code: int, what: str, default: float) -> f
     if math.isnan(v):
         return default
     if not _finite(v) or v < 0.0:
-        raise _bad(item, code, f"{what} {v} must be >= 0")
+        raise _bad(item, code, f"{what} {v:g} < 0")
     return v
 
 
@@ -216,7 +216,7 @@ def takeoff(item: WireItem, limits: PlanLimits) -> Step:
         raise _bad(item, ml.MAV_MISSION_INVALID_PARAM7, "needs an altitude")
     if not MIN_TAKEOFF_ALT_M <= -z <= MAX_TAKEOFF_ALT_M:
         raise _bad(item, ml.MAV_MISSION_INVALID_PARAM7,
-                   f"altitude {-z:.1f} m outside [{MIN_TAKEOFF_ALT_M}, {MAX_TAKEOFF_ALT_M:.0f}]")
+                   f"altitude {-z:g} m out of range")
     return Takeoff(z, _yaw(item, item.params[3], ml.MAV_MISSION_INVALID_PARAM4))
 
 
@@ -231,7 +231,7 @@ def loiter_time(item: WireItem, limits: PlanLimits) -> Step:
     _check_frame(item)
     seconds = item.params[0]
     if not _finite(seconds) or seconds < 0.0:
-        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM1, f"loiter time {seconds} must be >= 0")
+        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM1, f"time {seconds:g} < 0")
     xy = _xy(item, limits)
     z = _altitude_to_z(item, limits)
     if z is not None:
@@ -254,14 +254,14 @@ CHANGE_SPEED_AXES = {0: "path", 1: "path", 2: "climb", 3: "descent"}
 def change_speed(item: WireItem, limits: PlanLimits) -> Step:
     kind, speed = item.params[0], item.params[1]
     if kind not in CHANGE_SPEED_AXES:
-        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM1, f"speed type {kind} not supported")
+        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM1, f"speed type {kind:g} unknown")
     axis = CHANGE_SPEED_AXES[int(kind)]
     if speed == -2.0:
         return ChangeSpeed(axis, None)
     if speed == -1.0:
         return ChangeSpeed(axis, math.nan)  # no change
     if not _finite(speed) or not 0.0 < speed <= MAX_MISSION_SPEED_M_S:
-        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM2, f"speed {speed} outside (0, {MAX_MISSION_SPEED_M_S}] m/s")
+        raise _bad(item, ml.MAV_MISSION_INVALID_PARAM2, f"speed {speed:g} m/s out of range")
     return ChangeSpeed(axis, speed)
 
 
@@ -282,22 +282,21 @@ def orbit_from_params(p: tuple[float, ...], limits: PlanLimits,
     radius = DEFAULT_ORBIT_RADIUS_M if math.isnan(radius) else radius
     if not _finite(radius) or not MIN_ORBIT_RADIUS_M <= abs(radius) <= MAX_ORBIT_RADIUS_M:
         raise bad(ml.MAV_MISSION_INVALID_PARAM1,
-                  f"orbit radius {radius} outside [{MIN_ORBIT_RADIUS_M}, {MAX_ORBIT_RADIUS_M:.0f}] m")
+                  f"radius {radius:g} m out of range")
     speed = DEFAULT_ORBIT_SPEED_M_S if math.isnan(speed) else speed
     if not _finite(speed) or not 0.0 < abs(speed) <= MAX_MISSION_SPEED_M_S:
-        raise bad(ml.MAV_MISSION_INVALID_PARAM2, f"orbit speed {speed} outside (0, {MAX_MISSION_SPEED_M_S}] m/s")
+        raise bad(ml.MAV_MISSION_INVALID_PARAM2, f"speed {speed:g} m/s out of range")
     if speed * speed / abs(radius) > 0.5 * limits.max_accel_m_s2:
-        raise bad(ml.MAV_MISSION_INVALID_PARAM2, f"orbit speed {abs(speed):.1f} m/s too high for radius "
-                                                 f"{abs(radius):.1f} m")
+        raise bad(ml.MAV_MISSION_INVALID_PARAM2, f"speed {abs(speed):g} too fast for radius {abs(radius):g}")
     yb = ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER if math.isnan(yaw_behaviour) else yaw_behaviour
     if yb not in range(ml.ORBIT_YAW_BEHAVIOUR_ENUM_END):
-        raise bad(ml.MAV_MISSION_INVALID_PARAM3, f"orbit yaw behaviour {yaw_behaviour} unknown")
+        raise bad(ml.MAV_MISSION_INVALID_PARAM3, f"yaw behaviour {yaw_behaviour:g} unknown")
     if math.isnan(angle):
         angle = 2.0 * math.pi
     elif angle == 0.0:
         angle = math.inf
     elif not _finite(angle) or angle < 0.0:
-        raise bad(ml.MAV_MISSION_INVALID_PARAM4, f"orbit angle {angle} must be >= 0 rad")
+        raise bad(ml.MAV_MISSION_INVALID_PARAM4, f"angle {angle:g} rad < 0")
     direction = math.copysign(1.0, radius) * math.copysign(1.0, speed)
     return OrbitStep(None, None, abs(radius), direction * abs(speed), int(yb), angle)
 
@@ -312,7 +311,7 @@ def attitude_from_params(p: tuple[float, ...], limits: PlanLimits,
     lim = math.degrees(limits.max_tilt_rad)
     for i, (v, what) in enumerate(((p[0], "roll"), (p[1], "pitch"))):
         if not _finite(v) or abs(v) > lim:
-            raise bad(ml.MAV_MISSION_INVALID_PARAM1 + i, f"{what} {v} deg beyond the tilt limit {lim:.0f} deg")
+            raise bad(ml.MAV_MISSION_INVALID_PARAM1 + i, f"{what} {v:g} > {lim:.0f} deg")
     yaw = None
     if not math.isnan(p[2]):
         if not _finite(p[2]):

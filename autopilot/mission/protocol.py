@@ -83,18 +83,18 @@ class MissionProtocol:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
         if mtype != ml.MAV_MISSION_TYPE_MISSION:
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} (fence/rally) unsupported")
             self._ack(peer, ml.MAV_MISSION_UNSUPPORTED, mtype)
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} (fence/rally) not supported")
             return
         if self.upload is not None and self.upload.peer != peer:
+            self.notify(ml.MAV_SEVERITY_WARNING, "mission refused: another upload in progress")
             self._ack(peer, ml.MAV_MISSION_DENIED)
-            self.notify(ml.MAV_SEVERITY_WARNING, "mission upload refused: another upload in progress")
             return
         count = int(msg.count)
         if count > MAX_ITEMS:
             self.upload = None
-            self._ack(peer, ml.MAV_MISSION_NO_SPACE)
             self.notify(ml.MAV_SEVERITY_WARNING, f"mission refused: {count} items, at most {MAX_ITEMS}")
+            self._ack(peer, ml.MAV_MISSION_NO_SPACE)
             return
         if count == 0:
             self.upload = None
@@ -129,8 +129,8 @@ class MissionProtocol:
             step = self.validate(item)
         except ItemRejected as e:
             self.upload = None
+            self.notify(ml.MAV_SEVERITY_WARNING, str(e))  # the reason first, then the result
             self._ack(peer, e.code)
-            self.notify(ml.MAV_SEVERITY_WARNING, str(e))
             return
         up.items.append(item)
         up.steps.append(step)
@@ -152,8 +152,8 @@ class MissionProtocol:
         if up.retries >= MAX_RETRIES:
             self.upload = None
             self.timeouts += 1
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission upload timed out at item {len(up.items)}")
             self._ack(up.peer, ml.MAV_MISSION_OPERATION_CANCELLED)
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission upload timed out waiting for item {len(up.items)}")
             return
         up.retries += 1
         self._request(up, t)

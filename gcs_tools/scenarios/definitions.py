@@ -23,9 +23,10 @@ class Scenario:
     paper_claim: str
 
 
-# exp3 runs both controllers at 500 Hz: the paper's PID gains (s_13 = 1000 N s/m on 1.5 kg, a
-# 667 rad/s velocity pole) diverge at 250 Hz even with ideal actuators (forward-Euler limit
-# 2/dt = 500 rad/s), so the comparison is made at a rate where the baseline can fly at all.
+# exp3 runs both controllers at a 1 kHz loop: the paper's PID gains (s_13 = 1000 N s/m on 1.5 kg,
+# a 667 rad/s velocity pole) diverge at 250 Hz even with ideal actuators (forward-Euler limit
+# 2/dt = 500 rad/s); at 500 Hz they fly but ring and sometimes diverge, kicked by setpoint
+# updates through the D term; at 1 kHz they track. The comparison is made where the baseline flies.
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("exp1", "Exp1: hover at (1, 1, 1) with changing attitude, eq. (40) at 25-35 s", refs.exp1, 40.0,
              "feedback_linearization", True, True, 250.0,
@@ -37,9 +38,9 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
              "feedback_linearization", False, True, 250.0,
              "without the NDOB the position diverges under the disturbance"),
     Scenario("exp3-fl", "Exp3: spatial ellipse, feedback linearization", refs.exp3, 40.0,
-             "feedback_linearization", True, False, 500.0,
+             "feedback_linearization", True, False, 1000.0,
              "integrated error E smaller than the PID's; far smaller overshoot in z"),
     Scenario("exp3-pid", "Exp3: spatial ellipse, PID of eq. (42) with the paper's gains", refs.exp3, 40.0,
-             "pid", False, False, 500.0,
+             "pid", False, False, 1000.0,
              "similar in x, larger overshoot in y and much larger in z than feedback linearization"),
 ]}

@@ -1,0 +1,120 @@
+"""A lean MAVLink 2 frame decoder for the hot messages of a link, with pymavlink behind it.
+
+pymavlink's ``parse_buffer`` costs 10-14 µs per message (byte-wise state machine, generic
+decode); the lockstep sim link moves five of them every 4 ms period. This parser splits frames
+with ``bytes.find``, checks the CRC (with the message's CRC_EXTRA) and unpacks the payload
+with the message class's own ``struct`` layout, for the message types it is given. Everything
+else (other ids, signed frames) goes to a pymavlink parser unchanged, so semantics are
+pymavlink's: bad CRCs and skipped garbage come back as BAD_DATA messages for the caller to count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+from . import trirotor as mavlink
+
+MARKER_V2 = 0xFD
+HEADER_LEN = 10
+SIGNATURE_LEN = 13
+
+
+class _Plan:
+    """How to turn one message type's payload into constructor arguments."""
+
+    __slots__ = ("cls", "unpacker", "size", "slices", "plain_order")
+
+    def __init__(self, cls: Any) -> None:
+        self.cls = cls
+        self.unpacker = cls.unpacker
+        self.size = cls.unpacker.size
+        lengths, orders = cls.lengths, cls.orders
+        if sum(lengths) == len(lengths):  # no arrays: only the wire order differs
+            self.plain_order: list[int] | None = list(orders)
+            self.slices: list[tuple[int, int]] = []
+        else:
+            self.plain_order = None
+            starts = [sum(lengths[:k]) for k in range(len(lengths))]
+            self.slices = [(starts[o], lengths[o]) for o in orders]
+
+    def args(self, t: tuple[Any, ...]) -> list[Any]:
+        if self.plain_order is not None:
+            return [t[k] for k in self.plain_order]
+        return [t[s] if n == 1 else list(t[s:s + n]) for s, n in self.slices]
+
+
+def _crc(frame: bytes, plen: int, crc_extra: int) -> int:
+    if mavlink.mcrf4xx is not None:
+        return int(mavlink.mcrf4xx(bytes((crc_extra,)), mavlink.mcrf4xx(frame[1:HEADER_LEN + plen], 0xFFFF)))
+    c = mavlink.x25crc(frame[1:HEADER_LEN + plen])
+    c.accumulate(bytes((crc_extra,)))
+    return int(c.crc)
+
+
+def _build(plan: _Plan, args: list[Any], frame: bytes) -> Any:
+    """The message object pymavlink's decode would build, without its generic per-field work."""
+    cls = plan.cls
+    msg = cls.__new__(cls)
+    d = msg.__dict__
+    d["_header"] = mavlink.MAVLink_header(cls.id, frame[2], frame[3], frame[1], frame[4], frame[5], frame[6])
+    d["_payload"] = None
+    d["_msgbuf"] = bytearray(frame)
+    d["_crc"] = None
+    d["_fieldnames"] = cls.fieldnames
+    d["_type"] = cls.msgname
+    d["_signed"] = False
+    d["_link_id"] = None
+    d["_instances"] = None
+    d["_instance_field"] = None
+    d.update(zip(cls.fieldnames, args, strict=True))
+    return msg
+
+
+class FastParser:
+    def __init__(self, fast_types: Iterable[Any], fallback: Any) -> None:
+        self.plans = {cls.id: _Plan(cls) for cls in fast_types}
+        self.fallback = fallback  # a pymavlink MAVLink object for everything else
+        self.buf = bytearray()
+
+    def parse_buffer(self, data: bytes) -> list[Any]:
+        buf = self.buf
+        buf += data
+        out: list[Any] = []
+        i, n = 0, len(buf)
+        while True:
+            j = buf.find(MARKER_V2, i)
+            if j < 0:
+                if n > i:
+                    out.append(mavlink.MAVLink_bad_data(bytes(buf[i:n]), "no MAVLink 2 marker"))
+                i = n
+                break
+            if j > i:
+                out.append(mavlink.MAVLink_bad_data(bytes(buf[i:j]), "bytes before a frame"))
+            if n - j < HEADER_LEN + 2:
+                i = j
+                break
+            plen, incompat = buf[j + 1], buf[j + 2]
+            flen = HEADER_LEN + plen + 2 + (SIGNATURE_LEN if incompat & 1 else 0)
+            if n - j < flen:
+                i = j
+                break
+            frame = bytes(buf[j:j + flen])
+            msg_id = buf[j + 7] | buf[j + 8] << 8 | buf[j + 9] << 16
+            cls = mavlink.mavlink_map.get(msg_id)
+            if cls is None or _crc(frame, plen, cls.crc_extra) != frame[HEADER_LEN + plen] | (
+                    frame[HEADER_LEN + plen + 1] << 8):
+                out.append(mavlink.MAVLink_bad_data(frame[:1], "bad CRC or unknown message"))
+                i = j + 1  # resynchronise on the next marker
+                continue
+            plan = self.plans.get(msg_id)
+            if plan is None or incompat & 1:  # not hot, or signed: pymavlink decides
+                out.extend(self.fallback.parse_buffer(frame) or [])
+            else:
+                payload = frame[HEADER_LEN:HEADER_LEN + plen]
+                if plen < plan.size:  # MAVLink 2 trims trailing zero bytes
+                    payload += bytes(plan.size - plen)
+                out.append(_build(plan, plan.args(plan.unpacker.unpack(payload[:plan.size])), frame))
+            i = j + flen
+        del buf[:i]
+        return out

@@ -1,0 +1,70 @@
+"""The lean sim-link decoder gives what pymavlink gives, whatever the chunking and garbage."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mavlink_dialect import mavlink as ml
+from mavlink_dialect import new_mav
+from mavlink_dialect.fast_parser import FastParser
+
+HOT = [ml.MAVLink_hil_sensor_message, ml.MAVLink_hil_state_quaternion_message, ml.MAVLink_tri_local_truth_message,
+       ml.MAVLink_tri_actuator_state_message, ml.MAVLink_hil_actuator_controls_message]
+f32 = st.floats(-1e6, 1e6, width=32)
+
+
+def random_message(draw):
+    kind = draw(st.integers(0, 5))
+    if kind == 0:
+        return ml.MAVLink_hil_sensor_message(draw(st.integers(0, 2**60)), *[draw(f32) for _ in range(13)],
+                                             draw(st.integers(0, 2**31)), draw(st.integers(0, 255)))
+    if kind == 1:
+        return ml.MAVLink_hil_state_quaternion_message(
+            draw(st.integers(0, 2**60)), [draw(f32) for _ in range(4)], *[draw(f32) for _ in range(3)],
+            *[draw(st.integers(-2**31, 2**31 - 1)) for _ in range(3)],
+            *[draw(st.integers(-32768, 32767)) for _ in range(3)], *[draw(st.integers(0, 65535)) for _ in range(2)],
+            *[draw(st.integers(-32768, 32767)) for _ in range(3)])
+    if kind == 2:
+        return ml.MAVLink_tri_local_truth_message(draw(st.integers(0, 2**60)), *[draw(f32) for _ in range(6)],
+                                                  draw(st.integers(0, 1)))
+    if kind == 3:
+        arr = [[draw(st.one_of(f32, st.just(math.nan))) for _ in range(3)] for _ in range(9)]
+        return ml.MAVLink_tri_actuator_state_message(draw(st.integers(0, 2**60)), *arr)
+    if kind == 4:
+        return ml.MAVLink_hil_actuator_controls_message(draw(st.integers(0, 2**60)), [draw(f32) for _ in range(16)],
+                                                        draw(st.integers(0, 255)), draw(st.integers(0, 2**60)))
+    return ml.MAVLink_statustext_message(4, b"not hot", 0, 0)
+
+
+def fields(m):
+    out = []
+    for k in m.get_fieldnames():
+        v = getattr(m, k)
+        vals = v if isinstance(v, list) else [v]
+        out.append(tuple("nan" if isinstance(x, float) and math.isnan(x) else x for x in vals))
+    return (m.get_type(), m.get_srcSystem(), m.get_srcComponent(), tuple(out))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_same_messages_as_pymavlink(data):
+    mav = new_mav(1, 25)
+    msgs = [random_message(data.draw) for _ in range(data.draw(st.integers(1, 8)))]
+    frames = [bytes(m.pack(mav)) for m in msgs]
+    stream = b""
+    for f in frames:
+        stream += data.draw(st.sampled_from([b"", b"\x00\x13", b"\xfd\x03xyz", b"\xfd"])) + f
+    # a lone marker in the garbage reads as a header claiming up to 280 bytes: as with pymavlink,
+    # the frames behind it come out once later traffic has shown its CRC to be false
+    stream += bytes(300)
+    fast = FastParser(HOT, new_mav(1, 1))
+    got = []
+    k = 0
+    while k < len(stream):
+        n = data.draw(st.integers(1, 64))
+        got += fast.parse_buffer(stream[k:k + n])
+        k += n
+    good = [fields(m) for m in got if m.get_type() != "BAD_DATA"]
+    expected = [fields(m) for m in new_mav(1, 1).parse_buffer(b"".join(frames))]
+    assert good == expected

@@ -1,0 +1,267 @@
+"""Ground-station services, in process over an in-memory transport: parameter protocol, FTP
+refusal, identity (AUTOPILOT_VERSION, PROTOCOL_VERSION), standard modes, TIMESYNC, health bits."""
+
+from __future__ import annotations
+
+import struct
+from typing import Any
+
+import pytest
+
+from airframes import load_airframe
+from autopilot.app import Autopilot
+from autopilot.gcs import ftp
+from autopilot.gcs.handlers import HANDLERS
+from autopilot.gcs.identity import encode_version
+from autopilot.gcs.link import GcsLink
+from autopilot.gcs.telemetry import STREAMS
+from mavlink_dialect import mavlink as ml
+from mavlink_dialect import new_mav
+
+GCS_PEER = ("127.0.0.1", 14550)
+
+
+class MemoryTransport:
+    name = "memory"
+
+    def __init__(self) -> None:
+        self.inbox: list[tuple[bytes, tuple[str, int]]] = []
+        self.sent: list[bytes] = []
+
+    def receive(self) -> list[tuple[bytes, tuple[str, int]]]:
+        out, self.inbox = self.inbox, []
+        return out
+
+    def send(self, data: bytes) -> None:
+        self.sent.append(bytes(data))
+
+    def close(self) -> None:
+        pass
+
+
+class Bench:
+    """An autopilot, disconnected from any simulator, ticked by hand."""
+
+    def __init__(self, params_file=None) -> None:
+        self.t = MemoryTransport()
+        self.ap = Autopilot(load_airframe("tilt_tri_2dof"), GcsLink([self.t]), params_file=params_file)
+        self.gcs = new_mav(255, 190)
+        self.rx = new_mav(255, 190)
+        self.time_us = 0
+
+    def send(self, msg: Any, peer=GCS_PEER) -> None:
+        self.t.inbox.append((msg.pack(self.gcs), peer))
+
+    def tick(self, n: int = 1) -> list[Any]:
+        """Run n ticks; every message the autopilot sent meanwhile, in order."""
+        for _ in range(n):
+            self.time_us += 4000
+            self.ap.tick(self.time_us)
+        out = []
+        for data in self.t.sent:
+            out += self.rx.parse_buffer(data) or []
+        self.t.sent.clear()
+        return out
+
+    def command(self, cmd: int, *params: float) -> list[Any]:
+        p = list(params) + [0.0] * (7 - len(params))
+        self.send(ml.MAVLink_command_long_message(1, 1, cmd, 0, *p))
+        return self.tick()
+
+
+def of(msgs: list[Any], kind: str) -> list[Any]:
+    return [m for m in msgs if m.get_type() == kind]
+
+
+def ack_result(msgs: list[Any], cmd: int) -> int:
+    acks = [m for m in of(msgs, "COMMAND_ACK") if m.command == cmd]
+    assert len(acks) == 1, msgs
+    return int(acks[0].result)
+
+
+# --- parameter protocol ---------------------------------------------------------------------
+
+
+def test_param_request_list_streams_every_index_paced():
+    b = Bench()
+    b.send(ml.MAVLink_param_request_list_message(1, 1))
+    first = of(b.tick(), "PARAM_VALUE")
+    assert 0 < len(first) <= 4  # a few per tick, never the whole table at once
+    values = first + of(b.tick(100), "PARAM_VALUE")
+    count = values[0].param_count
+    assert sorted(m.param_index for m in values) == list(range(count))
+    assert all(m.param_type == ml.MAV_PARAM_TYPE_REAL32 and m.param_count == count for m in values)
+    assert count == len(b.ap.params.store)
+
+
+def test_param_request_read_by_index_and_by_name():
+    b = Bench()
+    b.send(ml.MAVLink_param_request_read_message(1, 1, b"", 0))
+    b.send(ml.MAVLink_param_request_read_message(1, 1, b"FL_SIG2_X", -1))
+    b.send(ml.MAVLink_param_request_read_message(1, 1, b"NO_SUCH", -1))
+    msgs = b.tick()
+    values = of(msgs, "PARAM_VALUE")
+    assert [v.param_id for v in values] == ["SYS_LOOP_HZ", "FL_SIG2_X"]
+    assert values[1].param_value == 12.0 and values[1].param_index == b.ap.params.store.index("FL_SIG2_X")
+    assert any("no parameter NO_SUCH" in m.text for m in of(msgs, "STATUSTEXT"))
+
+
+def test_param_set_accepted_and_refused(tmp_path):
+    b = Bench(tmp_path / "p.yaml")
+    b.send(ml.MAVLink_param_set_message(1, 1, b"FL_SIG2_X", 9.5, ml.MAV_PARAM_TYPE_REAL32))
+    (ok,) = of(b.tick(), "PARAM_VALUE")
+    assert ok.param_id == "FL_SIG2_X" and ok.param_value == 9.5 and b.ap.controller.sigma2[0] == 9.5
+    assert "FL_SIG2_X: 9.5" in (tmp_path / "p.yaml").read_text()
+    b.send(ml.MAVLink_param_set_message(1, 1, b"FL_SIG2_X", float("nan"), ml.MAV_PARAM_TYPE_REAL32))
+    b.send(ml.MAVLink_param_set_message(1, 1, b"FL_SIG2_X", 1e4, ml.MAV_PARAM_TYPE_REAL32))
+    msgs = b.tick()
+    assert [v.param_value for v in of(msgs, "PARAM_VALUE")] == [9.5, 9.5]  # unchanged, twice
+    texts = [m.text for m in of(msgs, "STATUSTEXT")]
+    assert any("finite" in t for t in texts) and any("outside" in t for t in texts)
+    b.send(ml.MAVLink_param_set_message(2, 1, b"FL_SIG2_X", 3.0, ml.MAV_PARAM_TYPE_REAL32))  # another vehicle's
+    assert not of(b.tick(), "PARAM_VALUE") and b.ap.controller.sigma2[0] == 9.5
+
+
+# --- FTP ----------------------------------------------------------------------------------------
+
+
+def ftp_request(seq: int, session: int, opcode: int, path: bytes = b"") -> Any:
+    payload = ftp.HEADER.pack(seq, session, opcode, len(path), 0, 0, 0, 0) + path
+    return ml.MAVLink_file_transfer_protocol_message(0, 1, 1, list(payload.ljust(251, b"\x00")))
+
+
+@pytest.mark.parametrize("opcode,reply,error", [
+    (4, ftp.OP_NAK, ftp.ERR_FILE_NOT_FOUND),  # OpenFileRO @PARAM/param.pck, MAVProxy's first move
+    (3, ftp.OP_NAK, ftp.ERR_FILE_NOT_FOUND),  # ListDirectory
+    (15, ftp.OP_NAK, ftp.ERR_INVALID_SESSION),  # BurstReadFile without an open session
+    (1, ftp.OP_ACK, None),  # TerminateSession
+    (99, ftp.OP_NAK, ftp.ERR_UNKNOWN_COMMAND),
+])
+def test_ftp_is_refused_at_once_in_the_spec_format(opcode, reply, error):
+    b = Bench()
+    b.send(ftp_request(41, 7, opcode, b"@PARAM/param.pck?withdefaults=1"))
+    (m,) = of(b.tick(), "FILE_TRANSFER_PROTOCOL")
+    assert (m.target_system, m.target_component) == (255, 190)
+    seq, session, op, size, req_op, *_ = struct.unpack("<HBBBBBBI", bytes(m.payload[:12]))
+    assert (seq, session, op, req_op) == (42, 7, reply, opcode)
+    assert (size, bytes(m.payload[12:13])) == ((1, bytes([error])) if error is not None else (0, b"\x00"))
+
+
+# --- identity and the QGC handshake ---------------------------------------------------------------
+
+
+def test_request_message_answers_after_the_ack():
+    b = Bench()
+    msgs = b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    kinds = [m.get_type() for m in msgs if m.get_type() in ("COMMAND_ACK", "AUTOPILOT_VERSION")]
+    assert kinds == ["COMMAND_ACK", "AUTOPILOT_VERSION"]
+    av = of(msgs, "AUTOPILOT_VERSION")[0]
+    must = (ml.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | ml.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            | ml.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | ml.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+            | ml.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
+    never = (ml.MAV_PROTOCOL_CAPABILITY_FTP | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+             | ml.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+             | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT)
+    assert av.capabilities & must == must and not av.capabilities & never
+    assert av.flight_sw_version >> 8 != 0 and av.uid != 0
+    missions = all(m in HANDLERS for m in ("MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_ITEM_INT"))
+    assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT) == missions
+
+
+def test_version_encoding():
+    assert encode_version("0.1.0") == (1 << 16) | ml.FIRMWARE_VERSION_TYPE_OFFICIAL
+    assert encode_version("1.2.3rc1") == 0x01020300 | ml.FIRMWARE_VERSION_TYPE_RC
+    assert encode_version("1.2.3.dev4") & 0xFF == ml.FIRMWARE_VERSION_TYPE_DEV
+
+
+def test_protocol_version_and_the_deprecated_requests():
+    b = Bench()
+    msgs = b.command(ml.MAV_CMD_REQUEST_MESSAGE, 300)
+    (pv,) = of(msgs, "PROTOCOL_VERSION")
+    assert (pv.version, pv.min_version, pv.max_version) == (200, 100, 200)
+    assert ml.MAVLink_protocol_version_message.crc_extra == 217  # as mavlink/mavlink defines it
+    msgs = b.command(ml.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1)
+    assert ack_result(msgs, ml.MAV_CMD_REQUEST_PROTOCOL_VERSION) == 0 and of(msgs, "PROTOCOL_VERSION")
+    msgs = b.command(ml.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
+    assert ack_result(msgs, ml.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES) == 0 and of(msgs, "AUTOPILOT_VERSION")
+    msgs = b.command(ml.MAV_CMD_GET_HOME_POSITION)
+    assert ack_result(msgs, ml.MAV_CMD_GET_HOME_POSITION) == 0 and of(msgs, "HOME_POSITION")
+    msgs = b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_HOME_POSITION)
+    assert ack_result(msgs, ml.MAV_CMD_REQUEST_MESSAGE) == 0 and of(msgs, "HOME_POSITION")
+
+
+@pytest.mark.parametrize("msg_id", [395, 397])  # COMPONENT_INFORMATION, COMPONENT_METADATA
+def test_component_metadata_is_refused_quietly(msg_id):
+    msgs = Bench().command(ml.MAV_CMD_REQUEST_MESSAGE, msg_id)
+    assert ack_result(msgs, ml.MAV_CMD_REQUEST_MESSAGE) == ml.MAV_RESULT_UNSUPPORTED
+    assert not of(msgs, "STATUSTEXT")
+
+
+@pytest.mark.parametrize("cmd", [ml.MAV_CMD_DO_FENCE_ENABLE, ml.MAV_CMD_PREFLIGHT_CALIBRATION,
+                                 ml.MAV_CMD_REQUEST_CAMERA_INFORMATION, 31999])
+def test_every_unsupported_command_gets_unsupported(cmd):
+    assert ack_result(Bench().command(cmd, 1), cmd) == ml.MAV_RESULT_UNSUPPORTED
+
+
+def test_available_modes_current_mode_and_standard_mode_commands():
+    b = Bench()
+    msgs = b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES, 0)
+    modes = of(msgs, "AVAILABLE_MODES")
+    n = modes[0].number_modes
+    assert [m.mode_index for m in modes] == list(range(1, n + 1))
+    names = {m.mode_name: m for m in modes}
+    assert {"POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND"} <= set(names)
+    assert names["AUTO.LAND"].standard_mode == ml.MAV_STANDARD_MODE_LAND
+    assert names["AUTO.LOITER"].custom_mode == (4 << 16) | (3 << 24)
+    assert len({m.standard_mode for m in modes if m.standard_mode}) == sum(1 for m in modes if m.standard_mode)
+    (one,) = of(b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES, 2), "AVAILABLE_MODES")
+    assert one.mode_index == 2
+    assert ack_result(b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES, n + 1),
+                      ml.MAV_CMD_REQUEST_MESSAGE) == ml.MAV_RESULT_DENIED
+    # CURRENT_MODE: streamed, and sent at once when the mode changes
+    assert "CURRENT_MODE" in STREAMS and STREAMS["CURRENT_MODE"][0] == 1.0
+    b.tick(300)
+    b.ap.commander.state = b.ap.state
+    msgs = b.command(ml.MAV_CMD_DO_SET_STANDARD_MODE, ml.MAV_STANDARD_MODE_LAND)
+    assert ack_result(msgs, ml.MAV_CMD_DO_SET_STANDARD_MODE) == ml.MAV_RESULT_ACCEPTED
+    assert of(msgs, "CURRENT_MODE")[-1].standard_mode == ml.MAV_STANDARD_MODE_LAND
+    msgs = b.command(ml.MAV_CMD_DO_SET_STANDARD_MODE, ml.MAV_STANDARD_MODE_CRUISE)
+    assert ack_result(msgs, ml.MAV_CMD_DO_SET_STANDARD_MODE) == ml.MAV_RESULT_FAILED
+
+
+def test_timesync_answers_with_our_clock_and_echoes_ts1():
+    b = Bench()
+    b.tick(10)
+    b.send(ml.MAVLink_timesync_message(0, 123456789))
+    b.send(ml.MAVLink_timesync_message(55, 66))  # somebody's answer: not for us to answer
+    (ts,) = of(b.tick(), "TIMESYNC")
+    assert ts.ts1 == 123456789 and ts.tc1 == b.ap.time_usec * 1000
+
+
+def test_sys_status_health_bits_mavsdk_reads():
+    b = Bench()
+    ap = b.ap
+    ap.estimator.valid = True
+    st = STREAMS["SYS_STATUS"][1](ap)
+    gps = ml.MAV_SYS_STATUS_SENSOR_GPS
+    assert st.onboard_control_sensors_present & gps and st.onboard_control_sensors_health & gps  # global pos ok
+    assert st.onboard_control_sensors_health & ml.MAV_SYS_STATUS_PREARM_CHECK  # armable
+    for bit in (ml.MAV_SYS_STATUS_SENSOR_3D_GYRO, ml.MAV_SYS_STATUS_SENSOR_3D_ACCEL, ml.MAV_SYS_STATUS_SENSOR_3D_MAG):
+        assert st.onboard_control_sensors_present & bit and st.onboard_control_sensors_health & bit
+    ap.estimator.valid = False
+    st = STREAMS["SYS_STATUS"][1](ap)
+    assert not st.onboard_control_sensors_health & (gps | ml.MAV_SYS_STATUS_PREARM_CHECK)
+
+
+def test_ardupilot_guided_needs_no_stream_and_keeps_its_target():
+    b = Bench()
+    b.tick(5)
+    assert ack_result(b.command(ml.MAV_CMD_DO_SET_MODE, 1, 6, 0), ml.MAV_CMD_DO_SET_MODE) == ml.MAV_RESULT_DENIED
+    assert ack_result(b.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1), ml.MAV_CMD_COMPONENT_ARM_DISARM) == 0
+    assert ack_result(b.command(ml.MAV_CMD_DO_SET_MODE, 1, 4, 0), ml.MAV_CMD_DO_SET_MODE) == 0  # MAVProxy GUIDED
+    st = b.ap.commander.status
+    assert st.mode.label == "OFFBOARD" and not st.flying  # armed in GUIDED on the ground is no take-off
+    st.flying = True  # as if airborne: one target, then silence
+    b.send(ml.MAVLink_set_position_target_local_ned_message(0, 1, 1, 8, 3576, 1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    b.tick(500)  # 2 s, four times the offboard-loss timeout
+    assert st.mode.label == "OFFBOARD" and b.ap.navigator.position_goal.pos_ned[0] == pytest.approx(1.0)

@@ -1,0 +1,101 @@
+"""Acceptance with a real third-party client: MAVProxy (PyPI), driven non-interactively with
+pexpect as ArduPilot's autotest drives it.
+
+MAVProxy listens on its own UDP port (the autopilot gets an extra `--mavlink udpout:`); a
+pymavlink GroundStation on another port reads the vehicle clock and the truth estimate, so
+every wait is in vehicle seconds. MAVProxy sees a generic tricopter and so uses ArduPilot's
+copter mode table (DESIGN §5): `mode GUIDED` is DO_SET_MODE(1, 4, 0), `position 1 0 0` is
+SET_POSITION_TARGET_LOCAL_NED in BODY_NED (frame 8, type_mask 3576). It first asks for the
+parameters by MAVLink FTP; the autopilot refuses at once and it falls back to PARAM_REQUEST_LIST.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from airframes import load_airframe
+from autopilot.app import Autopilot
+from autopilot.gcs.link import GcsLink
+from gcs_tools.client import PX4_HOLD, PX4_OFFBOARD
+from gcs_tools.params_client import param_get
+from gcs_tools.sil_session import SilSession, free_udp_port
+from mavlink_dialect import mavlink as ml
+from mavlink_dialect import mavutil_connection
+
+pexpect = pytest.importorskip("pexpect")
+MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
+pytestmark = pytest.mark.skipif(not MAVPROXY.exists(), reason="MAVProxy is not installed in this environment")
+# Vehicle-time rates: at --speed 4 the default 50 Hz streams reach MAVProxy at 200 Hz each, more than a
+# Python ground station drains on a loaded 2-core machine (its UDP buffer overflows and drops ACKs).
+GCS_RATES = {"ATTITUDE": 10, "ATTITUDE_QUATERNION": 2, "LOCAL_POSITION_NED": 20, "GLOBAL_POSITION_INT": 5,
+             "SERVO_OUTPUT_RAW": 2, "TRI_ACTUATOR_STATE": 2, "TRI_ALLOCATION_STATUS": 2,
+             "TRI_DISTURBANCE_ESTIMATE": 2, "TRI_CONTROLLER_STATUS": 2}
+
+
+def ftp_replies_in(tlog: Path) -> list[int]:
+    """Opcodes of the FILE_TRANSFER_PROTOCOL replies the autopilot sent (from its tlog)."""
+    conn = mavutil_connection(str(tlog), source_system=255, source_component=0)
+    out = []
+    while (m := conn.recv_match(type="FILE_TRANSFER_PROTOCOL")) is not None:
+        if m.get_srcSystem() == 1:
+            out.append(m.payload[3])  # seq (2 bytes), session, opcode, ...
+    conn.close()
+    return out
+
+
+def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path):
+    mp_port = free_udp_port()
+    param_count = len(Autopilot(load_airframe("tilt_tri_2dof"), GcsLink([])).params.store)
+    tlog = tmp_path / "gcs.tlog"
+    with SilSession(speed="4", seed=41, tlog=tlog, extra_args=["--mavlink", f"udpout:127.0.0.1:{mp_port}"]) \
+            as (sil, gs):
+        gs.wait_heartbeat()
+        for name, hz in GCS_RATES.items():
+            msg_id = getattr(ml, f"MAVLINK_MSG_ID_{name}")
+            assert gs.command(ml.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz) == ml.MAV_RESULT_ACCEPTED
+        log = (tmp_path / "mavproxy.log").open("w")
+        mp = pexpect.spawn(str(MAVPROXY), ["--master", f"udpin:127.0.0.1:{mp_port}", "--no-state"],
+                           cwd=str(tmp_path), encoding="utf-8", timeout=30, logfile=log)
+        try:
+            mp.expect(r"Received (\d+) parameters", timeout=60)  # after FTP was refused
+            assert int(mp.match.group(1)) == param_count
+
+            mp.sendline("param set FL_SIG2_X 10")  # MAVProxy prints nothing when a set succeeds:
+            gs.wait_until(lambda: param_get(gs, "FL_SIG2_X") == 10.0, 10.0, "the set")  # ask the vehicle
+            mp.sendline("param fetch FL_SIG2_X")  # and MAVProxy reads the new value back
+            mp.expect(r"FL_SIG2_X = 10\.0+")
+
+            mp.sendline("mode LOITER")
+            mp.expect("DO_SET_MODE: ACCEPTED")
+            mp.sendline("arm throttle")
+            mp.expect("COMPONENT_ARM_DISARM: ACCEPTED")
+            mp.sendline("takeoff 3")
+            mp.expect("NAV_TAKEOFF: ACCEPTED")
+            gs.wait_until(lambda: gs.px4_mode == PX4_HOLD and gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
+                          and abs(gs.position()[2] + 3.0) < 0.02 and abs(gs.latest["LOCAL_POSITION_NED"].vz) < 0.05,
+                          20.0, "take-off to 3 m")  # settled: BODY_NED offsets start where the vehicle is
+            start = gs.position()
+
+            mp.sendline("mode GUIDED")  # ArduPilot's GUIDED: OFFBOARD without a setpoint stream
+            mp.expect("DO_SET_MODE: ACCEPTED")
+            gs.wait_until(lambda: gs.px4_mode == PX4_OFFBOARD, 5.0, "OFFBOARD in the HEARTBEAT")
+            mp.sendline("position 1 0 0")  # 1 m forward of where it is (heading north)
+            target = (start[0] + 1.0, start[1], start[2])
+
+            def there() -> bool:
+                p = gs.position()
+                return math.dist(p, target) < 0.05
+
+            gs.wait_until(there, 15.0, f"the position {target}")
+            gs.wait_sim_time(2.0)  # one target, no stream: GUIDED keeps it (no stream-loss failsafe)
+            assert there() and gs.px4_mode == PX4_OFFBOARD
+            assert sil.alive()
+        finally:
+            mp.terminate(force=True)
+            log.close()
+    replies = ftp_replies_in(tlog)
+    assert replies and all(op in (128, 129) for op in replies)  # ACK / NAK only: FTP refused
