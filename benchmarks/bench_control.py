@@ -1,7 +1,10 @@
 """Median and p99 time of one autopilot control step (9-input airframe), DESIGN §9: <= 50 µs.
 
 A step here is what Autopilot.tick runs in flight minus the GCS I/O: estimator, navigator,
-feedback linearization, NDOB, allocation and the output map, on a hovering, tilted vehicle.
+feedback linearization, NDOB, allocation and the output map, on a vehicle hovering tilted at
+its setpoint (a consistent state: the NDOB sees no disturbance, the allocation is feasible).
+A second figure times the allocator alone on an infeasible request (its null-space search
+runs to its iteration limit): the worst case of a saturated step.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
 from autopilot.mathutil import euler_to_quat
 from autopilot.output_map import OutputMap
-from autopilot.types import ZERO_WRENCH
+from autopilot.types import ZERO_WRENCH, Wrench
 
 
 class _Msg:
@@ -36,8 +39,8 @@ def measure(n: int = 20000) -> dict[str, float]:
     alloc = ReversibleMappingAllocator(af, cfg.allocator)
     out = OutputMap(af)
     q = euler_to_quat(0.2, 0.1, 0.3)
-    hsq = _Msg(attitude_quaternion=q, rollspeed=0.01, pitchspeed=-0.02, yawspeed=0.03)
-    lt = _Msg(x=1.0, y=1.0, z=-3.0, vx=0.01, vy=0.0, vz=-0.01, on_ground=0)
+    hsq = _Msg(attitude_quaternion=q, rollspeed=0.0, pitchspeed=0.0, yawspeed=0.0)
+    lt = _Msg(x=1.0, y=1.0, z=-3.0, vx=0.0, vy=0.0, vz=0.0, on_ground=0)
     est.on_local_truth(lt)
     est.on_hil_state_quaternion(hsq)
     nav.reset(est.estimate(0.0))
@@ -60,13 +63,22 @@ def measure(n: int = 20000) -> dict[str, float]:
         out.channels(res.setpoint)
         samples.append(time.perf_counter_ns() - t0)
     samples.sort()
-    return {"median_us": statistics.median(samples) / 1e3, "p99_us": samples[int(0.99 * n)] / 1e3}
+    worst = []
+    infeasible = Wrench(0.0, 0.0, -40.0, 0.0, 0.0, 0.0)  # 40 N up: more than three arms give
+    for _ in range(n // 10):
+        t0 = time.perf_counter_ns()
+        alloc.allocate(infeasible)
+        worst.append(time.perf_counter_ns() - t0)
+    return {"median_us": statistics.median(samples) / 1e3, "p99_us": samples[int(0.99 * n)] / 1e3,
+            "saturated_alloc_median_us": statistics.median(worst) / 1e3}
 
 
 def main() -> None:
     r = measure()
     print(f"control step (estimator+guidance+FL+NDOB+allocation+output, 9 inputs): "
           f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us   [budget: median <= 50 us]")
+    print(f"allocation alone on an infeasible wrench (null-space search to its limit): "
+          f"median {r['saturated_alloc_median_us']:.1f} us")
 
 
 if __name__ == "__main__":

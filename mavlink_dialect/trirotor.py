@@ -364,7 +364,7 @@ enums["TRI_FAULT_TYPE"].bitmask = False
 TRI_FAULT_CLEAR_ALL = 0
 enums["TRI_FAULT_TYPE"][0] = EnumEntry("TRI_FAULT_CLEAR_ALL", """Clear every injected fault (index, value and enable are ignored). Restores nominal motors, servos, no wind and the disturbance profile off.""")
 TRI_FAULT_DISTURBANCE_PROFILE = 1
-enums["TRI_FAULT_TYPE"][1] = EnumEntry("TRI_FAULT_DISTURBANCE_PROFILE", """Switch the airframe's lumped disturbance profile (paper 000 eq. 40) on (enable=1) or off (enable=0). index and value are ignored.""")
+enums["TRI_FAULT_TYPE"][1] = EnumEntry("TRI_FAULT_DISTURBANCE_PROFILE", """Switch the airframe's lumped disturbance profile (paper 000 eq. 40) on (enable=1) or off (enable=0). value: the sim time (s) taken as t = 0 of the profile when switching on (0: the sim clock), so a scenario can replay the paper's time axis. index is ignored.""")
 TRI_FAULT_MOTOR_EFFICIENCY = 2
 enums["TRI_FAULT_TYPE"][2] = EnumEntry("TRI_FAULT_MOTOR_EFFICIENCY", """Scale one rotor's thrust: index = rotor (0-based), value = efficiency 0..1 (1 = nominal, 0 = dead motor). enable=0 restores the nominal efficiency.""")
 TRI_FAULT_SERVO_STUCK = 3

@@ -26,7 +26,7 @@
         <description>Clear every injected fault (index, value and enable are ignored). Restores nominal motors, servos, no wind and the disturbance profile off.</description>
       </entry>
       <entry value="1" name="TRI_FAULT_DISTURBANCE_PROFILE">
-        <description>Switch the airframe's lumped disturbance profile (paper 000 eq. 40) on (enable=1) or off (enable=0). index and value are ignored.</description>
+        <description>Switch the airframe's lumped disturbance profile (paper 000 eq. 40) on (enable=1) or off (enable=0). value: the sim time (s) taken as t = 0 of the profile when switching on (0: the sim clock), so a scenario can replay the paper's time axis. index is ignored.</description>
       </entry>
       <entry value="2" name="TRI_FAULT_MOTOR_EFFICIENCY">
         <description>Scale one rotor's thrust: index = rotor (0-based), value = efficiency 0..1 (1 = nominal, 0 = dead motor). enable=0 restores the nominal efficiency.</description>

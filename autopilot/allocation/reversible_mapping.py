@@ -32,6 +32,7 @@ from autopilot.types import ZERO_WRENCH, ActuatorSetpoint, AllocationResult, Wre
 SHRINK = 0.995  # feasible-set margin used while searching the null space
 C0_MARGIN_N = 0.02  # keep c_0 this far above 0 while searching
 SAT_TOL = 1e-6
+STALL_N = 1e-6  # null-space step (N) below which the search has stalled
 
 
 @ALLOCATORS.register("reversible_mapping_wpinv")
@@ -132,6 +133,7 @@ class ReversibleMappingAllocator:
         nr = self._null_rows
         ncols = self._null_cols
         c = c0v
+        z_prev: list[float] | None = None
         for it in range(1, self.max_iterations + 1):
             p: list[float] = []
             for i in range(self.n_arms):
@@ -142,6 +144,11 @@ class ReversibleMappingAllocator:
             c = [c0 + sum(map(mul, row, z)) for c0, row in zip(c0v, nr, strict=True)]
             if self._feasible(c, self.f_max, 0.0, r_min):
                 return c, it, True
+            # stalled: alternating projections have settled on the closest points of two sets
+            # that do not meet (an infeasible request); more iterations would change nothing
+            if z_prev is not None and max(abs(a - b) for a, b in zip(z, z_prev, strict=True)) < STALL_N:
+                return c, it, False
+            z_prev = z
         return c, self.max_iterations, False
 
     # --- contract ------------------------------------------------------------------------
@@ -175,9 +182,11 @@ class ReversibleMappingAllocator:
             if f < self.low_thrust:
                 alpha, beta = self._last_tilts[i]
                 exact = False
-            f = min(f, self.f_max)
-            alpha = min(max(alpha, self.tilt_min), self.tilt_max)
-            beta = min(max(beta, self.tilt_min), self.tilt_max)
+            if f > self.f_max:
+                f = self.f_max
+            lo, hi = self.tilt_min, self.tilt_max
+            alpha = lo if alpha < lo else hi if alpha > hi else alpha
+            beta = lo if beta < lo else hi if beta > hi else beta
             self._last_tilts[i] = (alpha, beta)
             thrust.append(f)
             tilts.append((alpha, beta))

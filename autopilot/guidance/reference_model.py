@@ -31,10 +31,17 @@ class AxisReference:
             e = e_max
         elif e < -e_max:
             e = -e_max
-        v_t = max(-self.v_max, min(self.v_max, v_t))
+        v_max, a_max = self.v_max, self.a_max  # clamps written out: min/max calls dominate here
+        if v_t > v_max:
+            v_t = v_max
+        elif v_t < -v_max:
+            v_t = -v_max
         jerk = w * w * w * e + 3.0 * w * w * (v_t - self.v) + 3.0 * w * (a_t - self.a)
         a = self.a + dt * jerk
-        a = max(-self.a_max, min(self.a_max, a))
+        if a > a_max:
+            a = a_max
+        elif a < -a_max:
+            a = -a_max
         self.a = a
         self.v += dt * a
         self.p += dt * self.v
