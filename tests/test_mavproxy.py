@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-import pytest
+import pexpect  # noqa: E402  (a dev dependency, like MAVProxy: a missing install must fail, not skip)
 
 from airframes import load_airframe
 from autopilot.app import Autopilot
@@ -26,9 +26,8 @@ from gcs_tools.sil_session import SilSession, free_udp_port
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect import mavutil_connection
 
-pexpect = pytest.importorskip("pexpect")
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
-pytestmark = pytest.mark.skipif(not MAVPROXY.exists(), reason="MAVProxy is not installed in this environment")
+assert MAVPROXY.exists(), f"MAVProxy is a dev dependency but {MAVPROXY} is missing: run make venv"
 # Vehicle-time rates: at --speed 4 the default 50 Hz streams reach MAVProxy at 200 Hz each, more than a
 # Python ground station drains on a loaded 2-core machine (its UDP buffer overflows and drops ACKs).
 GCS_RATES = {"ATTITUDE": 10, "ATTITUDE_QUATERNION": 2, "LOCAL_POSITION_NED": 20, "GLOBAL_POSITION_INT": 5,
