@@ -60,6 +60,7 @@ class Autopilot:
         self.observer = OBSERVERS.create(cfg.observer["name"], airframe, obs_cfg)
         self.allocator = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
         self.output = OutputMap(airframe)
+        self._neutral_channels = self.output.channels_neutral  # motors 0, tilts at 0 rad
         self.channel_kinds = {o.channel: o.kind for o in airframe.outputs}
         self.navigator = Navigator(cfg.guidance)
         self.commander = Commander(self.navigator, cfg.guidance, cfg.failsafe,
@@ -201,10 +202,7 @@ class Autopilot:
             self.applied = ZERO_WRENCH
             self.allocator.reset()
             self.last_allocation = None
-            self.controls = list(DISARMED_CHANNELS)
-            for ch, kind in self.channel_kinds.items():
-                if kind != "motor":
-                    self.controls[ch] = self.output.channels_neutral[ch]
+            self.controls = list(self._neutral_channels)
         for _, build in self.telemetry.due(time_usec):
             msg = build(self)
             if msg is not None:
