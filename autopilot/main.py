@@ -81,6 +81,7 @@ class Runner:
         self.stop = False
         self.ticks = 0
         self.resent = 0
+        self.stats: DeadlineStats | None = None
 
     def _answer(self, time_usec: int, lockstep: bool) -> None:
         self.sim.send(self.ap.actuator_message(time_usec, lockstep))
@@ -110,6 +111,7 @@ class Runner:
         self.sim.sock.setblocking(False)
         period = self.ap.dt
         stats = DeadlineStats(period)
+        self.stats = stats  # kept on the runner: the summary survives a link loss mid-loop
         start = time.monotonic()
         k = 0
         while not self.stop:
@@ -175,10 +177,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tri-autopilot: parameters {params_file} ({len(ap.params.store.changed())} differ from the airframe), "
               f"signing {'on' if gcs.signing.enabled else 'off'}", flush=True)
     rc = 0
-    stats = None
     try:
         if args.realtime:
-            stats = runner.run_realtime()
+            runner.run_realtime()
         else:
             runner.run_lockstep()
     except SimLinkError as e:
@@ -190,8 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     summary = (f"tri-autopilot: stopped after {runner.ticks} ticks, t={ap.t:.2f} s, "
                f"gcs rx {gcs.rx_frames} frames ({gcs.rx_bad} bad), setpoints rejected "
                f"{ap.counters['setpoints_rejected']}")
-    if stats is not None:
-        summary += f", {stats.summary()}"
+    if runner.stats is not None:
+        summary += f", {runner.stats.summary()}"
     print(summary, file=sys.stderr)
     return rc
 
