@@ -22,7 +22,7 @@ SIM_LINK_SYSID, SIM_LINK_COMPID = 1, 1
 
 
 class SimLinkError(ConnectionError):
-    pass
+    """The simulator cannot be reached, or closed the link."""
 
 
 class SimClient:

@@ -25,7 +25,7 @@ RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUP
 
 
 class GcsError(RuntimeError):
-    pass
+    """The vehicle refused a request, or the link went silent."""
 
 
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> list[float]:
@@ -137,13 +137,20 @@ class GroundStation:
         for attempt in range(retries + 1):
             self.acks.clear()
             self.conn.mav.command_long_send(self.target_system, self.target_component, cmd, attempt, *p)
-            deadline = time.monotonic() + ack_timeout_s
-            while time.monotonic() < deadline:
-                self.pump(0.05)
-                for a in self.acks:
-                    if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
-                        return int(a.result)
+            result = self._await_ack(cmd, ack_timeout_s)
+            if result is not None:
+                return result
         raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
+
+    def _await_ack(self, cmd: int, timeout_s: float) -> int | None:
+        """The final COMMAND_ACK result for cmd (IN_PROGRESS keeps waiting), or None on time-out."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.pump(0.05)
+            for a in self.acks:
+                if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
+                    return int(a.result)
+        return None
 
     def command_int(self, cmd: int, frame: int, p1: float, p2: float, p3: float, p4: float, x: int, y: int,
                     z: float, retries: int = 3, ack_timeout_s: float = 1.5) -> int:
@@ -152,12 +159,9 @@ class GroundStation:
             self.acks.clear()
             self.conn.mav.command_int_send(self.target_system, self.target_component, frame, cmd, 0, 0,
                                            p1, p2, p3, p4, x, y, z)
-            deadline = time.monotonic() + ack_timeout_s
-            while time.monotonic() < deadline:
-                self.pump(0.05)
-                for a in self.acks:
-                    if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
-                        return int(a.result)
+            result = self._await_ack(cmd, ack_timeout_s)
+            if result is not None:
+                return result
         raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
 
     def require(self, cmd: int, *params: float, what: str) -> None:

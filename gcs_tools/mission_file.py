@@ -38,7 +38,7 @@ ORBIT_YAW = {"centre": ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER,
 
 
 class MissionFileError(ValueError):
-    pass
+    """A mission file that cannot be read: the message names the item."""
 
 
 class PlanItem(NamedTuple):

@@ -19,7 +19,7 @@ UNKNOWN_INDEX = 65535
 
 
 class ParamError(GcsError):
-    pass
+    """A parameter request failed: the message says why."""
 
 
 def real32(v: float) -> float:

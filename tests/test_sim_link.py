@@ -226,6 +226,18 @@ def test_same_seed_same_inputs_give_identical_bytes() -> None:
     assert c[1] != a[1][:50]  # another seed, other sensor noise
 
 
+def reconnect(port: int, attempts: int = 200) -> tuple[FakeAutopilot, list[Any]]:
+    """A new connection and its first batch. Until tri-sim has seen the old peer go, it accepts
+    and closes a second one at once: retry on that refusal instead of sleeping."""
+    for _ in range(attempts):
+        ap = FakeAutopilot(port)
+        try:
+            return ap, ap.read_batch()
+        except (AssertionError, ConnectionResetError):
+            ap.close()
+    raise AssertionError(f"tri-sim refused {attempts} reconnections")
+
+
 def test_disconnect_freezes_state_and_reconnect_resumes() -> None:
     with tri_sim() as (proc, port):
         ap = FakeAutopilot(port)
@@ -233,9 +245,7 @@ def test_disconnect_freezes_state_and_reconnect_resumes() -> None:
             ap.answer(ap.read_batch()[-1].time_usec)
         t = ap.read_batch()[-1].time_usec
         ap.close()  # unanswered
-        time.sleep(0.3)
-        ap2 = FakeAutopilot(port)
-        batch = ap2.read_batch()
+        ap2, batch = reconnect(port)
         assert batch[0].time_usec == t
         ap2.answer(t)
         assert ap2.read_batch()[0].time_usec == t + PERIOD_US

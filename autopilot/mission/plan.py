@@ -71,7 +71,7 @@ class LoiterTime(NamedTuple):
 
 
 class ReturnHome(NamedTuple):
-    pass
+    """A leg with no parameters of its own: fly home (RTL reads its altitude from the guidance)."""
 
 
 class ChangeSpeed(NamedTuple):
