@@ -117,11 +117,53 @@ class AutopilotConfig:
 
 
 @dataclass(frozen=True)
+class SensorSpec:
+    """``simulation.sensors``: the realistic sensor models of simulator/sensors.py, every key optional.
+
+    The defaults are a common MEMS IMU (TDK ICM-42688-P), a u-blox M8/M9 GPS, a MS5611/BMP388-class
+    barometer and a LIS3MDL-class magnetometer; simulator/sensors.py cites the source of each. Noise
+    densities follow the Kalibr/RotorS convention (a sample at rate f has sigma density * sqrt(f)).
+    """
+
+    gyro_noise_rad_s_rthz: float = 4.887e-5  # white rate noise density (0.0028 deg/s/sqrt(Hz))
+    gyro_bias_rad_s: float = 1.745e-3  # turn-on bias, 1 sigma per axis (0.1 deg/s)
+    gyro_bias_walk_rad_s2_rthz: float = 3.879e-5  # bias random walk
+    accel_noise_mps2_rthz: float = 6.865e-4  # white noise density (70 ug/sqrt(Hz))
+    accel_bias_mps2: float = 0.0294  # turn-on bias, 1 sigma per axis (3 mg)
+    accel_bias_walk_mps3_rthz: float = 6.0e-3  # bias random walk
+    mag_noise_gauss: float = 0.004  # white, per axis per sample
+    mag_offset_gauss: Vec3 = (0.0, 0.0, 0.0)  # hard iron left after calibration, body FRD
+    baro_noise_m: float = 0.1  # white, on the pressure altitude
+    baro_drift_m_rts: float = 0.0125  # random walk of the pressure altitude's offset, m/sqrt(s)
+    gps_rate_hz: float = 10.0  # must divide autopilot.loop_rate_hz
+    gps_latency_s: float = 0.12  # a fix describes the vehicle this long before it is sent
+    gps_pos_noise_m: float = 0.5  # white, north and east
+    gps_alt_noise_m: float = 0.75  # white, down
+    gps_vel_noise_mps: float = 0.1  # white, north and east
+    gps_vel_down_noise_mps: float = 0.15  # white, down
+    gps_wander_m: float = 0.0  # Gauss-Markov position error, 1 sigma per axis (0: off)
+    gps_wander_tau_s: float = 60.0  # its correlation time
+
+    def gps_divider(self, loop_rate_hz: float) -> int:
+        """Control periods per GPS fix; raises AirframeError unless gps_rate_hz divides the loop rate."""
+        ratio = loop_rate_hz / self.gps_rate_hz
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise AirframeError(f"simulation.sensors.gps_rate_hz ({self.gps_rate_hz}) must divide "
+                                f"autopilot.loop_rate_hz ({loop_rate_hz}) into a whole number of periods")
+        return round(ratio)
+
+
+SENSOR_KEYS = tuple(SensorSpec.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
 class SimulationConfig:
     physics_rate_hz: float
     sensor_noise: dict[str, float]
     disturbance_profile: str
     disturbance_windows_s: tuple[tuple[float, float], ...]
+    # None: the section is absent, the simulator keeps sensor_noise's white-noise models
+    sensors: SensorSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -403,7 +445,29 @@ def _parse_simulation(raw: Any) -> SimulationConfig:
         if not a < b:
             raise AirframeError(f"simulation.disturbance.windows_s[{i}]: start must precede end")
         wins.append((a, b))
-    return SimulationConfig(rate, noise, profile, tuple(wins))
+    sensors = _parse_sensors(s["sensors"]) if "sensors" in s else None
+    return SimulationConfig(rate, noise, profile, tuple(wins), sensors)
+
+
+def _parse_sensors(raw: Any) -> SensorSpec:
+    path = "simulation.sensors"
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise AirframeError(f"{path}: expected a mapping")
+    unknown = sorted(set(raw) - set(SENSOR_KEYS))
+    if unknown:
+        raise AirframeError(f"{path}.{unknown[0]}: unknown key; known: {', '.join(SENSOR_KEYS)}")
+    values: dict[str, Any] = {}
+    for k, v in raw.items():
+        if k == "mag_offset_gauss":
+            values[k] = _vec3(v, f"{path}.{k}")
+        else:
+            values[k] = _float(v, f"{path}.{k}", positive=k in ("gps_rate_hz", "gps_wander_tau_s"), nonneg=True)
+    spec = SensorSpec(**values)
+    if spec.gps_latency_s > 1.0:
+        raise AirframeError(f"{path}.gps_latency_s: must be <= 1 s, got {spec.gps_latency_s}")
+    return spec
 
 
 def parse_airframe(raw: Any, source: Path) -> Airframe:
@@ -420,16 +484,23 @@ def parse_airframe(raw: Any, source: Path) -> Airframe:
     if motor.torque_driven and any(len(r.propellers) != 1 or r.propellers[0] != 1 for r in rotors):
         raise AirframeError("rotors[*].propellers: a torque-driven rotor is one propeller, [1] (its speed is "
                             "signed: positive about the thrust axis)")
+    vehicle = _parse_vehicle(raw)
+    servo = _parse_servo(raw) if has_joints or "servo" in raw else None
+    outputs = _parse_outputs(raw, rotors)
+    autopilot = _parse_autopilot(raw)
+    simulation = _parse_simulation(raw)
+    if simulation.sensors is not None:
+        simulation.sensors.gps_divider(autopilot.loop_rate_hz)
     return Airframe(
         name=name,
         description=str(raw.get("description", "")),
-        vehicle=_parse_vehicle(raw),
+        vehicle=vehicle,
         motor=motor,
-        servo=_parse_servo(raw) if has_joints or "servo" in raw else None,
+        servo=servo,
         rotors=rotors,
-        outputs=_parse_outputs(raw, rotors),
-        autopilot=_parse_autopilot(raw),
-        simulation=_parse_simulation(raw),
+        outputs=outputs,
+        autopilot=autopilot,
+        simulation=simulation,
         source=source,
         capabilities=_parse_capabilities(raw),
     )
@@ -450,13 +521,35 @@ def airframe_path(name_or_path: str | Path) -> Path:
     raise AirframeError(f"airframe {str(name_or_path)!r} not found; known: {', '.join(available_airframes())}")
 
 
-def load_airframe(name_or_path: str | Path) -> Airframe:
-    path = airframe_path(name_or_path)
+def _merged(base: Any, over: Any) -> Any:
+    """`over` on top of `base`: mappings merge key by key, anything else (lists too) is replaced."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        return {**base, **{k: _merged(base.get(k), v) for k, v in over.items()}}
+    return over
+
+
+def _raw_airframe(path: Path, seen: tuple[Path, ...] = ()) -> Any:
+    """The file's mapping with its ``extends:`` chain resolved (a user's airframe names a packaged one,
+    or a path relative to itself, and lists only what it changes)."""
+    if path in seen:
+        raise AirframeError(f"{path}: 'extends' loops back on itself")
     try:
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
         raise AirframeError(f"{path}: not valid YAML: {e}") from e
-    return parse_airframe(raw, path)
+    if not isinstance(raw, dict) or "extends" not in raw:
+        return raw
+    base_name = raw.pop("extends")
+    if not isinstance(base_name, str) or not base_name:
+        raise AirframeError(f"{path}: extends: expected an airframe name or a YAML path")
+    relative = path.parent / base_name
+    base_path = airframe_path(relative if relative.suffix in (".yaml", ".yml") and relative.exists() else base_name)
+    return _merged(_raw_airframe(base_path, (*seen, path)), raw)
+
+
+def load_airframe(name_or_path: str | Path) -> Airframe:
+    path = airframe_path(name_or_path)
+    return parse_airframe(_raw_airframe(path), path)
 
 
 def with_loop_rate(airframe: Airframe, loop_rate_hz: float | None) -> Airframe:
@@ -469,4 +562,6 @@ def with_loop_rate(airframe: Airframe, loop_rate_hz: float | None) -> Airframe:
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise AirframeError(f"loop rate {loop_rate_hz} Hz must divide the physics rate "
                             f"{airframe.simulation.physics_rate_hz} Hz")
+    if airframe.simulation.sensors is not None:
+        airframe.simulation.sensors.gps_divider(loop_rate_hz)
     return replace(airframe, autopilot=replace(airframe.autopilot, loop_rate_hz=float(loop_rate_hz)))

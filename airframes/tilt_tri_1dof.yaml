@@ -114,6 +114,19 @@ autopilot:
     max_tilt_setpoint_rad: 0.6
   failsafe:
     offboard_loss_timeout_s: 0.5
+    # crash and flip detection (autopilot/failsafes.py): disarm, STATUSTEXT, ON_GROUND
+    crash_check: true                  # FS_CRASH_CHECK (ArduPilot's)
+    crash_angle_deg: 30.0              # FS_CRASH_ANG: thrust axis off the commanded one (ArduPilot's 30 deg)
+    crash_speed_m_s: 1.0               # FS_CRASH_SPD: "not moving" below this
+    crash_position_error_m: 1.0        # FS_CRASH_POS: off the position reference (below it, at the ground)
+    crash_time_s: 2.0                  # FS_CRASH_T (ArduPilot's 2 s)
+    flip_roll_deg: 60.0                # FD_FAIL_R (PX4's): flipped at the ground
+    flip_pitch_deg: 60.0               # FD_FAIL_P
+    flip_roll_time_s: 0.3              # FD_FAIL_R_TTRI
+    flip_pitch_time_s: 0.3             # FD_FAIL_P_TTRI
+    # ground-station link loss: no GCS HEARTBEAT for this long (after one was heard) -> action
+    gcs_loss_timeout_s: 10.0           # COM_DL_LOSS_T (PX4's 10 s)
+    gcs_loss_action: 2                 # NAV_DLL_ACT: 0 none, 1 hold, 2 return, 3 land
 
 simulation:
   physics_rate_hz: 1000

@@ -22,11 +22,14 @@ from autopilot.commander import Commander
 from autopilot.control.base import NO_DISTURBANCE, Disturbance
 from autopilot.gcs.handlers import HANDLERS
 from autopilot.gcs.link import COMPID, SYSID, GcsLink
-from autopilot.gcs.telemetry import TelemetryScheduler
+from autopilot.gcs.mode_style import ModeStyles
+from autopilot.gcs.telemetry import TelemetryScheduler, peer_variants
 from autopilot.gcs.tick_hooks import TICK_HOOKS
 from autopilot.guidance.circle_motion import make_circle_motion
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
+from autopilot.health import HealthMonitor
+from autopilot.mission.legs import Speeds, fly_to
 from autopilot.mission.service import MissionService
 from autopilot.modes import FlightMode
 from autopilot.output_map import DISARMED_CHANNELS, OutputMap
@@ -49,7 +52,9 @@ class Autopilot:
         cfg = airframe.autopilot
         self.airframe = airframe
         self.gcs = gcs
+        self.sysid = gcs.sysid  # tri-autopilot --sysid: GcsLink packs every frame with it
         self.home = home
+        self.reproducible = False  # tri-autopilot --reproducible: no wall-clock value reaches the outputs
         self.loop_rate_hz = cfg.loop_rate_hz
         self.dt = 1.0 / cfg.loop_rate_hz
         self.estimator = ESTIMATORS.create(cfg.estimator["name"], airframe, cfg.estimator, seed=seed,
@@ -60,12 +65,14 @@ class Autopilot:
             obs_cfg["enabled"] = observer_enabled
         self.observer = OBSERVERS.create(cfg.observer["name"], airframe, obs_cfg)
         self.allocator = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
+        self.health = HealthMonitor(airframe, self._notify)  # actuator health from TRI_ACTUATOR_STATE
         self.output = OutputMap(airframe)
         self._neutral_channels = self.output.channels_neutral  # motors 0, tilts at 0 rad
         self.channel_kinds = {o.channel: o.kind for o in airframe.outputs}
         self.navigator = Navigator(cfg.guidance)
         self.commander = Commander(self.navigator, cfg.guidance, cfg.failsafe,
                                    airframe.vehicle.gear_height_m, self._notify, airframe.capabilities)
+        self.commander.health = self.health  # its verdict (uncontrollable, reason) drives the failsafes
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
         self.telemetry = TelemetryScheduler()
@@ -86,6 +93,8 @@ class Autopilot:
         self._pending_position: PositionGoal | None = None
         self._pending_attitude: AttitudeGoal | None = None
         self.gcs_outbox: list[Any] = []  # answers to this tick's requests, sent after its COMMAND_ACKs
+        self.current_message: Any = None  # the ground-station message being handled
+        self.mode_styles = ModeStyles()  # PX4 or ArduPilot mode numbers, per client
         # parameters last: they bind to the stages above; the overlay (None: none) applies through them,
         # except what a command-line flag decided
         self.params = ParamService(build_param_store(self, params_file))
@@ -106,7 +115,7 @@ class Autopilot:
         st = self.commander.status
         if not st.flying:
             return ml.MAV_LANDED_STATE_ON_GROUND
-        if st.mode == FlightMode.AUTO_TAKEOFF:
+        if self.commander.taking_off:
             return ml.MAV_LANDED_STATE_TAKEOFF
         if st.mode == FlightMode.AUTO_LAND or self.commander.landing:
             return ml.MAV_LANDED_STATE_LANDING
@@ -118,9 +127,20 @@ class Autopilot:
     # --- offboard goals --------------------------------------------------------------------
 
     def offboard_position_goal(self, goal: PositionGoal) -> None:
-        self.commander.last_setpoint_t = self.t
+        c = self.commander
+        c.last_setpoint_t = self.t
         self._pending_position = goal
-        if self.commander.status.mode == FlightMode.OFFBOARD:
+        if c.status.mode != FlightMode.OFFBOARD:
+            return
+        if c.guided:
+            c.guided_target()
+        if c.guided and goal.pos_ned is not None and goal.vel_ned is None and goal.acc_ned is None:
+            # ArduPilot's GUIDED goto (MAVProxy `position`, DroneKit simple_goto): a straight leg at the
+            # guided speed (DO_CHANGE_SPEED), held at the target until the next one
+            fly_to(self.navigator, goal.pos_ned, Speeds(*c.guided_speeds), goal.yaw)
+        else:
+            if c.guided:
+                self.navigator.set_speed_limits(None)
             self.navigator.set_position_goal(goal)
 
     def offboard_attitude_goal(self, goal: AttitudeGoal) -> None:
@@ -146,7 +166,10 @@ class Autopilot:
         elif kind == "TRI_ACTUATOR_STATE":
             self.actuator_feedback = msg
             self.estimator.on_actuator_state(msg)
+            self.health.on_actuator_state(msg)
         elif kind == "TRI_SIM_STATUS":
+            if self.reproducible:
+                msg.real_time_factor = 0.0  # a wall-clock ratio: not part of a reproducible flight
             self.gcs.send(msg)  # relay the simulator's fault status to ground stations
         return False
 
@@ -157,6 +180,7 @@ class Autopilot:
             handler = HANDLERS.get(msg.get_type())
             if handler is None:
                 continue
+            self.current_message = msg  # who is asking: a command handler may need the sender
             try:
                 handler(self, msg)
             except Exception as e:  # the loop never dies of input
@@ -167,12 +191,13 @@ class Autopilot:
         self.gcs_outbox.clear()
 
     def tick(self, time_usec: int) -> list[float]:
-        prev_t = self.t
+        # dt from the integer microsecond clock: one value per period (differences of float seconds
+        # took seven), so the same seed and inputs give the same flight bit for bit
+        step_us = time_usec - self.time_usec
         self.time_usec = time_usec
         self.t = time_usec * 1e-6
         self.gcs.clock_us = time_usec
-        dt = self.t - prev_t if self.t > prev_t else self.dt
-        dt = min(dt, 0.1)
+        dt = min(step_us * 1e-6, 0.1) if step_us > 0 else self.dt
 
         self.state = self.estimator.estimate(self.t)
         self.commander.state = self.state
@@ -192,6 +217,7 @@ class Autopilot:
                 self.observer.reset(self.state)
                 self.disturbance = NO_DISTURBANCE
             wrench = self.controller.update(self.t, self.state, self.trajectory, self.disturbance)
+            self.health.hand_to(self.allocator)  # the health (and the verdict on it) once per tick
             alloc = self.allocator.allocate(wrench, self.state)
             self.last_allocation = alloc
             self.applied = alloc.achieved
@@ -206,10 +232,10 @@ class Autopilot:
             self.allocator.reset()
             self.last_allocation = None
             self.controls = list(self._neutral_channels)
-        for _, build in self.telemetry.due(time_usec):
+        for name, build in self.telemetry.due(time_usec):
             msg = build(self)
             if msg is not None:
-                self.gcs.send(msg)
+                self.gcs.send_variants(msg, peer_variants(self, name, msg))
         for hook in TICK_HOOKS:
             hook(self)
         if not all(math.isfinite(c) for c in self.controls):  # defence in depth: never emit NaN

@@ -2,6 +2,8 @@
 
 Everything here runs on the autopilot clock (sim time in lockstep). Each request returns
 an honest (MAV_RESULT, reason) pair; the reason goes out as STATUSTEXT when refused.
+Offboard-stream loss is handled here; crash and flip detection, the uncontrollable vehicle
+and ground-station link loss are in autopilot/failsafes.py, run from update().
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from airframes import Capabilities
+from autopilot.failsafes import Failsafes, HealthView
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
 from autopilot.modes import CIRCLE_ONLY_MODES, HOVER_MODES, IMPLEMENTED, FlightMode
@@ -65,6 +68,12 @@ class Commander:
         self.activity: Activity | None = None
         self.mode_entries: dict[FlightMode, ModeEntry] = {}
         self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
+        self.guided_climb = False  # a take-off flown in GUIDED, which stays GUIDED (ArduPilot's habit)
+        # GUIDED goto speeds (path, climb, descent; None: the navigator's defaults), by DO_CHANGE_SPEED
+        self.guided_speeds: tuple[float | None, float | None, float | None] = (None, None, None)
+        # the actuator-health monitor's verdict (None: no monitor); the Autopilot binds its HealthMonitor
+        self.health: HealthView | None = None
+        self.failsafes = Failsafes(self, failsafe)
 
     # --- queries -----------------------------------------------------------------------
 
@@ -78,6 +87,10 @@ class Commander:
 
     def observer_active(self, state: VehicleState) -> bool:
         return self.status.armed and self.status.flying and self.height(state) > OBSERVER_MIN_HEIGHT_M
+
+    def touching_ground(self, state: VehicleState) -> bool:
+        """Ground contact: the estimator says so, or the centre of mass is at the landing detector's height."""
+        return state.on_ground or self.height(state) < LANDED_HEIGHT_M
 
     def offboard_stream_alive(self, t: float) -> bool:
         return t - self.last_setpoint_t <= self.offboard_timeout
@@ -108,6 +121,9 @@ class Commander:
             return TEMPORARILY_REJECTED, "arming refused: no state estimate yet"
         if self.height(s) > LANDED_HEIGHT_M:
             return DENIED, "arming refused: not on the ground"
+        why = self.failsafes.arming_refusal(s)
+        if why:
+            return DENIED, why
         self.status.armed = True
         self.status.flying = False
         self.nav.reset(s)
@@ -124,6 +140,23 @@ class Commander:
         self.notify(6, "disarmed")
         return ACCEPTED, ""
 
+    def emergency_disarm(self, severity: int, text: str) -> None:
+        """A failsafe's disarm, in the air or not: motors stop, the vehicle counts as on the ground, the
+        activity (mission, RTL, circle) ends. Only a new arm command arms again."""
+        st = self.status
+        st.armed = False
+        st.flying = False
+        self.landing = False
+        self.guided_climb = False
+        self._landed_since = None
+        self.activity = None
+        self.nav.circle = None
+        self.notify(severity, text)
+
+    def gcs_heartbeat(self, t: float) -> None:
+        """A ground station's HEARTBEAT (MAV_TYPE_GCS) arrived: the link-loss failsafe's input."""
+        self.failsafes.gcs_heartbeat(t)
+
     def set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
         """guided: OFFBOARD as ArduPilot's GUIDED, which MAVProxy's `mode GUIDED` means: no setpoint
         stream needed first, a position target holds until the next one (no stream-loss failsafe),
@@ -137,7 +170,10 @@ class Commander:
         if s is None:
             return TEMPORARILY_REJECTED, "mode change refused: no state estimate yet"
         if mode == self.status.mode and mode != FlightMode.AUTO_TAKEOFF:
+            if mode == FlightMode.OFFBOARD and guided and not self.guided:
+                self.guided = True  # an ArduPilot client asks for GUIDED while a PX4 one holds OFFBOARD
             return ACCEPTED, ""
+        self.guided_climb = False
         if mode == FlightMode.OFFBOARD and not guided and not self.offboard_stream_alive(t):
             return DENIED, "offboard refused: stream setpoints first"
         if mode == FlightMode.AUTO_TAKEOFF:
@@ -198,12 +234,28 @@ class Commander:
         alt = self.takeoff_alt if altitude_m is None else altitude_m
         if not 0.5 <= alt <= 100.0:
             return DENIED, f"takeoff refused: altitude {alt:.1f} m outside [0.5, 100]"
-        if self.status.flying and self.status.mode not in (FlightMode.AUTO_TAKEOFF,):
+        in_guided = self.status.mode == FlightMode.OFFBOARD and self.guided
+        if self.status.flying and not (self.status.mode == FlightMode.AUTO_TAKEOFF or self.guided_climb):
             return DENIED, "takeoff refused: already flying"
         self.activity = None
-        self.status.mode = FlightMode.AUTO_TAKEOFF
+        if in_guided:
+            # ArduPilot: a take-off in GUIDED is a GUIDED target; the mode stays, and the next position
+            # target (during the climb or after it) is flown at once (PX4 clients get AUTO.TAKEOFF)
+            self.guided_climb = True
+        else:
+            self.status.mode = FlightMode.AUTO_TAKEOFF
         self.begin_climb(s, alt)
         return ACCEPTED, ""
+
+    @property
+    def taking_off(self) -> bool:
+        return self.status.mode == FlightMode.AUTO_TAKEOFF or self.guided_climb
+
+    def guided_target(self) -> None:
+        """A position target arrived in GUIDED: it supersedes a take-off still climbing."""
+        if self.guided_climb:
+            self.guided_climb = False
+            self.nav.set_vertical_speed_limit(None)
 
     def begin_climb(self, s: VehicleState, alt: float) -> None:
         """Climb (lifting off if on the ground) to alt m above home at the current position."""
@@ -219,16 +271,20 @@ class Commander:
     def land(self, t: float) -> tuple[int, str]:
         return self.set_mode(FlightMode.AUTO_LAND, t)
 
-    def begin_land(self, s: VehicleState) -> None:
-        """Descend where the reference is; touchdown is detected in update() and disarms."""
+    def begin_land(self, s: VehicleState, xy: tuple[float, float] | None = None) -> None:
+        """Descend onto xy (a mission's landing point), or where the reference is; touchdown is
+        detected in update() and disarms."""
         self.landing = True
-        x, y, _ = self.nav.pos_ref.pos
+        x, y = xy if xy is not None else self.nav.pos_ref.pos[:2]
         self.nav.set_vertical_speed_limit(self.land_speed)
         # aim below the ground: the descent continues at land_speed until touchdown is detected
         self.nav.set_position_goal(PositionGoal((x, y, 1.0), None, None, None, None))
         _, _, yaw = self.nav.attitude_goal.euler
         self.nav.set_attitude_goal(AttitudeGoal((0.0, 0.0, yaw)))
         self._landed_since = None
+
+    def _climb_done(self, state: VehicleState) -> bool:
+        return abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3
 
     # --- per tick ------------------------------------------------------------------------
 
@@ -237,16 +293,21 @@ class Commander:
         st = self.status
         if self.activity is not None:  # also disarmed: a mission notices its landing's end
             self.activity.update(t, state)
+        self.failsafes.update(t, state)  # may change the mode, or disarm
         if not st.armed:
             return
         if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided:
             st.flying = True  # armed in offboard: the setpoint stream flies the take-off
         if st.mode == FlightMode.AUTO_TAKEOFF:
-            if abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3:
+            if self._climb_done(state):
                 self.nav.set_vertical_speed_limit(None)
                 self.hold(t, state, keep_goal=True)
                 self.notify(6, "takeoff complete: holding" if self.capabilities.hover else "takeoff complete: circling")
         elif st.mode == FlightMode.OFFBOARD:
+            if self.guided_climb and self._climb_done(state):
+                self.guided_climb = False
+                self.nav.set_vertical_speed_limit(None)
+                self.notify(6, "takeoff complete (GUIDED)")
             if not self.guided and not self.offboard_stream_alive(t):
                 st.mode = FlightMode.AUTO_LOITER
                 self.activity = None

@@ -5,10 +5,13 @@ to every non-ArduPilot autopilot. ArduPilot copter numbers are accepted as alias
 MAVProxy sends those to a generic tricopter (`mode GUIDED` -> DO_SET_MODE(1, 4)).
 
 Where the two tables collide in DO_SET_MODE (param2 = 3: PX4 POSCTL / ArduPilot AUTO;
-param2 = 6: PX4 OFFBOARD / ArduPilot RTL), the PX4 meaning wins: MAVSDK's offboard and
-hold must work. param2 = 4 with sub-mode 0 has no PX4 meaning and is ArduPilot GUIDED.
-SET_MODE messages whose custom_mode is below 65536 carry no PX4 main mode and are always
-read as ArduPilot numbers, so there is no collision on that path.
+param2 = 6: PX4 OFFBOARD / ArduPilot RTL; param2 = 7: PX4 STABILIZED / ArduPilot CIRCLE), the
+client's own style decides (autopilot/gcs/mode_style.py): a client that has used a number only
+ArduPilot has (GUIDED = 4 with sub-mode 0, LOITER 5, LAND 9, POSHOLD 16, BRAKE 17, or SET_MODE
+below 65536) is read as ArduPilot, one that has used a PX4-only one (main 4 with a sub-mode, main
+mode 1/2/5/8, SET_MODE >= 65536) as PX4; a client not yet known gets PX4's meaning (MAVSDK's
+offboard and hold must work from its first command). So MAVProxy's `mode GUIDED` then `mode RTL`
+returns home, and MAVSDK's offboard is OFFBOARD.
 """
 
 from __future__ import annotations
@@ -52,6 +55,20 @@ ARDUPILOT_COPTER_ALIASES = {
     17: FlightMode.AUTO_LOITER,  # BRAKE
 }
 
+# The ArduCopter number a HEARTBEAT shows an ArduPilot-speaking ground station for each mode:
+# GUIDED for OFFBOARD and for a take-off (ArduCopter takes off inside GUIDED or AUTO), LOITER for
+# hold, POSHOLD for position control, CIRCLE for the circle motion of an airframe that cannot hover.
+ARDUPILOT_NUMBER = {
+    FlightMode.OFFBOARD: 4,
+    FlightMode.AUTO_TAKEOFF: 4,
+    FlightMode.AUTO_LOITER: 5,
+    FlightMode.POSCTL: 16,
+    FlightMode.AUTO_MISSION: 3,
+    FlightMode.AUTO_RTL: 6,
+    FlightMode.AUTO_LAND: 9,
+    FlightMode.ORBIT: 7,
+}
+
 # Modes this build can fly; the others are known names refused with a reason.
 IMPLEMENTED = {
     FlightMode.POSCTL,
@@ -70,8 +87,24 @@ HOVER_MODES = {FlightMode.POSCTL, FlightMode.OFFBOARD, FlightMode.AUTO_LOITER}
 CIRCLE_ONLY_MODES = {FlightMode.ORBIT}
 
 
-def mode_from_do_set_mode(param2: float, param3: float) -> FlightMode | None:
+AMBIGUOUS_MAIN = {3, 6, 7}  # DO_SET_MODE main numbers that mean a mode in both tables
+
+
+def do_set_mode_style(param2: float, param3: float) -> str | None:
+    """'ardupilot' or 'px4' when DO_SET_MODE's numbers exist in one table only, else None."""
     main, sub = int(param2), int(param3)
+    if sub == 0 and main in ARDUPILOT_COPTER_ALIASES and main not in AMBIGUOUS_MAIN:
+        return "ardupilot"
+    if (main, sub) in PX4_MODES and not (sub == 0 and main in AMBIGUOUS_MAIN) or main in (1, 2, 5, 8):
+        return "px4"
+    return None
+
+
+def mode_from_do_set_mode(param2: float, param3: float, style: str = "px4") -> FlightMode | None:
+    """The mode DO_SET_MODE asks for, the client's style deciding the numbers both tables have."""
+    main, sub = int(param2), int(param3)
+    if style == "ardupilot" and sub == 0 and main in ARDUPILOT_COPTER_ALIASES:
+        return ARDUPILOT_COPTER_ALIASES[main]
     if (main, sub) in PX4_MODES:
         return PX4_MODES[(main, sub)]
     if sub == 0 and main in ARDUPILOT_COPTER_ALIASES:

@@ -2,11 +2,19 @@
 
 A new controller is a new module that decorates its class with ``@CONTROLLERS.register("name")``
 and is imported in ``autopilot/stages.py``; the loop never changes.
+
+A user's plug-in needs no edit of the package: the airframe file names it as ``"FILE.py:Class"``
+(a path relative to the airframe file) or ``"package.module:Class"``; the registry imports it on
+first use and registers the class under that name (examples/controller_template.py).
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 T = TypeVar("T")
@@ -30,11 +38,37 @@ class Registry(Generic[T]):
         return sorted(self._factories)
 
     def create(self, name: str, *args: Any, **kwargs: Any) -> T:
-        try:
-            factory = self._factories[name]
-        except KeyError:
-            raise ValueError(f"unknown {self.family} {name!r}; known: {', '.join(self.names())}") from None
+        factory = self._factories.get(name)
+        if factory is None and ":" in name:
+            base = getattr(args[0], "source", None) if args else None  # the airframe: plug-in paths are relative to it
+            factory = self._factories[name] = load_plugin(name, Path(base).parent if base else Path.cwd())
+        if factory is None:
+            raise ValueError(f"unknown {self.family} {name!r}; known: {', '.join(self.names())}")
         return factory(*args, **kwargs)
+
+
+def load_plugin(spec: str, base_dir: Path) -> Callable[..., Any]:
+    """The class a plug-in spec names: "FILE.py:Class" (relative to base_dir) or "package.module:Class"."""
+    where, _, cls_name = spec.rpartition(":")
+    if not where or not cls_name.isidentifier():
+        raise ValueError(f"plug-in {spec!r}: expected 'FILE.py:Class' or 'package.module:Class'")
+    try:
+        if where.endswith(".py"):
+            path = (base_dir / where).resolve()
+            module_spec = importlib.util.spec_from_file_location(f"tri_plugin_{path.stem}", path)
+            if module_spec is None or module_spec.loader is None or not path.exists():
+                raise ValueError(f"plug-in {spec!r}: no file {path}")
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[module_spec.name] = module
+            module_spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(where)
+    except ImportError as e:
+        raise ValueError(f"plug-in {spec!r}: cannot import it: {e}") from e
+    cls = getattr(module, cls_name, None)
+    if not callable(cls):
+        raise ValueError(f"plug-in {spec!r}: {where} has no class {cls_name}")
+    return cls
 
 
 CONTROLLERS: Registry[Any] = Registry("controller")

@@ -1,16 +1,29 @@
-"""Autopilot side of the sim link: a TCP client speaking MAVLink 2 (TCP_NODELAY).
+"""Autopilot side of the sim link: MAVLink 2 framing and the silence watchdog over a transport.
 
-TCP gives ordered, loss-free delivery, so lockstep cannot desynchronise on a lost or
+The transport is chosen by the --sim endpoint (autopilot/transports/endpoints.py): TCP (``tcp:HOST:PORT``,
+TCP_NODELAY, as PX4 connects to the simulator's 4560) or the zenoh bus (``zenoh:SPEC``, reliable and
+in order). Both deliver every frame once, in order, so lockstep cannot desynchronise on a lost or
 duplicated frame; every HIL_ACTUATOR_CONTROLS carries the stamp of the HIL_SENSOR it answers.
+
+The link can end in four ways, each raised as ``SimLinkLost`` with its cause, never as a bare
+socket error: ``reset`` (ConnectionResetError, BrokenPipeError or another socket error on recv or
+send: a killed simulator often ends this way, its unread input turning the close into an RST; on
+zenoh, the router going away), ``closed`` (recv returns b"": EOF; on zenoh, the simulator's liveliness
+token vanishing), ``silent`` (no HIL_SENSOR within the watchdog's limit, see
+``autopilot.timing.SilenceWatchdog``; also a simulator that stops reading) and ``garbage`` (bytes
+keep coming but no valid frame among them for that long). Reset and EOF are seen at the first
+recv or send after them; silence when the limit runs out, as ``receive`` never waits past it.
 """
 
 from __future__ import annotations
 
 import contextlib
-import socket
 import time
 from typing import Any
 
+from autopilot.timing import SilenceWatchdog
+from autopilot.transports.base import CLOSED, GARBAGE, RESET, SILENT, LinkLost, Transport, Unreachable
+from autopilot.transports.tcp import TcpClientTransport
 from mavlink_dialect import mavlink, new_mav
 from mavlink_dialect.fast_parser import FastParser
 
@@ -20,51 +33,121 @@ HOT_MESSAGES = (mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_hil_state_qu
 
 SIM_LINK_SYSID, SIM_LINK_COMPID = 1, 1
 
+__all__ = ["CLOSED", "GARBAGE", "RESET", "SILENT", "SimClient", "SimLinkError", "SimLinkLost"]
+
 
 class SimLinkError(ConnectionError):
     """The simulator cannot be reached, or closed the link."""
 
 
+class SimLinkLost(SimLinkError):
+    """The link ended mid-run. ``cause``: RESET, CLOSED, SILENT or GARBAGE; str(): why, for people."""
+
+    def __init__(self, cause: str, reason: str) -> None:
+        super().__init__(reason)
+        self.cause = cause
+        self.reason = reason
+
+
+def _new_parser() -> FastParser:
+    return FastParser(HOT_MESSAGES, new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID))
+
+
 class SimClient:
-    def __init__(self, host: str, port: int, connect_timeout_s: float = 20.0) -> None:
-        deadline = time.monotonic() + connect_timeout_s
-        last_err: Exception | None = None
-        while True:
-            try:
-                self.sock = socket.create_connection((host, port), timeout=2.0)
-                break
-            except OSError as e:
-                last_err = e
-                if time.monotonic() > deadline:
-                    raise SimLinkError(f"cannot reach the simulator at tcp:{host}:{port}: {last_err}") from e
-                time.sleep(0.1)
-        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.mav = new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID)
-        self.parser = FastParser(HOT_MESSAGES, new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID))
-        self.bad_frames = 0
-
-    def set_timeout(self, seconds: float | None) -> None:
-        self.sock.settimeout(seconds)
-
-    def receive(self) -> list[Any]:
-        """Block (up to the socket timeout) for bytes; return the complete messages in them."""
+    def __init__(self, host: str, port: int, connect_timeout_s: float = 20.0,
+                 watchdog: SilenceWatchdog | None = None) -> None:
+        """Over TCP to tri-sim at host:port (retried until connect_timeout_s)."""
         try:
-            data = self.sock.recv(65536)
-        except (TimeoutError, BlockingIOError):
-            return []
-        if not data:
-            raise SimLinkError("the simulator closed the link")
-        out = []
-        for m in self.parser.parse_buffer(data) or []:
-            if m.get_type() == "BAD_DATA":
+            transport = TcpClientTransport(host, port, connect_timeout_s, peer_name="the simulator")
+        except Unreachable as e:
+            raise SimLinkError(f"cannot reach the simulator at tcp:{host}:{port}: {e}") from e
+        self._setup(transport, watchdog)
+
+    @classmethod
+    def over(cls, transport: Transport, watchdog: SilenceWatchdog | None = None) -> SimClient:
+        """Over a transport already made (autopilot/transports/endpoints.py: sim_transport)."""
+        client = cls.__new__(cls)
+        client._setup(transport, watchdog)
+        return client
+
+    def _setup(self, transport: Transport, watchdog: SilenceWatchdog | None) -> None:
+        self.transport = transport
+        self.mav = new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID)
+        self.parser = _new_parser()
+        self.bad_frames = 0
+        # period and mode are the runner's to set (watch()); until then only the start-up limit applies
+        self.watchdog = watchdog or SilenceWatchdog(1.0, lockstep=True)
+        self._bytes_since_tick = 0
+        self._frames_since_tick = 0
+
+    def watch(self, period_s: float, lockstep: bool, floor_s: float | None = None) -> None:
+        """Start the silence watchdog for this control period and mode (see autopilot.timing)."""
+        self.watchdog = SilenceWatchdog(period_s, lockstep, floor_s)
+
+    def receive(self, wait_s: float = 0.0) -> list[Any]:
+        """The complete messages in what arrives within ``wait_s`` (0: only what is already here).
+
+        Never waits past the watchdog's deadline; raises SimLinkLost when the link is gone.
+        """
+        wd = self.watchdog
+        wait = min(wait_s, wd.deadline - time.monotonic())
+        if wait > 0.0:
+            self.transport.wait(wait)
+        try:
+            data = b"".join(chunk for chunk, _ in self.transport.receive())
+        except LinkLost as e:
+            raise SimLinkLost(e.cause, e.reason) from e
+        out: list[Any] = []
+        ticked = False
+        if data:
+            try:
+                msgs = self.parser.parse_buffer(data) or []
+            except Exception:  # the parser must never take the loop down; resynchronise from scratch
                 self.bad_frames += 1
-            else:
+                self.parser = _new_parser()
+                msgs = []
+            for m in msgs:
+                kind = m.get_type()
+                if kind == "BAD_DATA":
+                    self.bad_frames += 1
+                    continue
+                if kind == "HIL_SENSOR":
+                    ticked = True
                 out.append(m)
+        now = time.monotonic()
+        if ticked:
+            wd.heard(now)
+            self._bytes_since_tick = self._frames_since_tick = 0
+        else:
+            self._bytes_since_tick += len(data)
+            self._frames_since_tick += len(out)
+            if now >= wd.deadline:
+                raise self._silence(now)
         return out
 
+    def _silence(self, now: float) -> SimLinkLost:
+        ms = self.watchdog.silent_for(now) * 1e3
+        if self._frames_since_tick:
+            return SimLinkLost(SILENT, f"no HIL_SENSOR for {ms:.0f} ms ({self._frames_since_tick} other frames)")
+        if self._bytes_since_tick:
+            return SimLinkLost(GARBAGE, f"{self._bytes_since_tick} bytes but no valid frame for {ms:.0f} ms")
+        return SimLinkLost(SILENT, f"no data for {ms:.0f} ms")
+
     def send(self, msg: Any) -> None:
-        self.sock.sendall(msg.pack(self.mav))
+        try:
+            self.transport.send(msg.pack(self.mav))
+        except LinkLost as e:
+            raise SimLinkLost(e.cause, e.reason) from e
+        self.watchdog.answered(time.monotonic())
+
+    def try_send(self, msg: Any) -> bool:
+        """Send if the link still takes it (a last word to a stalled simulator); never raises."""
+        try:
+            self.transport.send(msg.pack(self.mav))
+            return True
+        except (LinkLost, OSError):
+            return False
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
-            self.sock.close()
+            self.transport.close()

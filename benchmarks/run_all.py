@@ -1,6 +1,6 @@
 """make bench: every benchmark, numbers printed (never asserted)."""
 
-from benchmarks import bench_control, bench_lockstep
+from benchmarks import bench_control, bench_lockstep, bench_transport
 
 
 def main() -> None:
@@ -12,6 +12,7 @@ def main() -> None:
     else:
         bench_physics.main()
     bench_lockstep.main()
+    bench_transport.main()  # the zenoh bus: sim link per period, latency per frame, vehicles in real time
 
 
 if __name__ == "__main__":

@@ -9,8 +9,13 @@
     tri-gcs mission fly mission.yaml                # upload, arm, fly it (also: upload, download, clear)
     tri-gcs param set FL_SIG2_X 10                  # also: param get NAME, param list [PATTERN]
     tri-gcs --signing-key-file key.hex arm          # sign, for a vehicle started with that key
+    tri-gcs router                                  # a zenoh router (zenohd works in its place)
+    tri-gcs bridge --zenoh tcp/ROUTER:7447          # UDP ground stations <-> every vehicle on the bus
+    tri-gcs fleet watch --zenoh tcp/ROUTER:7447     # every vehicle's state in one live table
+    tri-gcs fleet fly --vehicles 3 --land           # through a bridge: each vehicle to its own point
 
-Connects with --connect (default udpin:0.0.0.0:14550, where tri-autopilot sends, as PX4 SITL).
+Connects with --connect (default udpin:0.0.0.0:14550, where tri-autopilot sends, as PX4 SITL); router,
+bridge and fleet watch use the zenoh bus instead (--zenoh).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import argparse
 import math
 import sys
 
-from gcs_tools import mission_cli, param_cli
+from gcs_tools import bridge, fleet, mission_cli, param_cli, router
 from gcs_tools.analysis import cli as analysis_cli
 from gcs_tools.client import GcsError, GroundStation
 from gcs_tools.flight import ensure_airborne, goto, land
@@ -56,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     analysis_cli.add_parsers(sub)
     mission_cli.add_parsers(sub)
     param_cli.add_parsers(sub)
+    router.add_parser(sub)
+    bridge.add_parser(sub)
+    fleet.add_parsers(sub)
     return p
 
 
@@ -120,6 +128,12 @@ def main(argv: list[str] | None = None) -> int:
         return scenario_cli.plot_cmd(args)
     if args.cmd == "analyze":
         return analysis_cli.run_cmd(args)
+    if args.cmd == "router":  # the bus, not a MAVLink connection
+        return router.run(args)
+    if args.cmd == "bridge":
+        return bridge.run(args)
+    if args.cmd == "fleet" and args.fleet_cmd == "watch":
+        return fleet.watch(args)
     try:
         key = load_key(args.signing_key_file) if args.signing_key_file else None
     except SigningKeyError as e:
@@ -129,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         return mission_cli.main(args, signing_key=key)
     if args.cmd == "param":
         return param_cli.main(args, signing_key=key)
+    if args.cmd == "fleet":
+        return fleet.fly(args)
     try:
         run(args, key)
     except GcsError as e:

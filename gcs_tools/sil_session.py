@@ -29,11 +29,12 @@ def free_udp_port() -> int:
 class SilSession:
     def __init__(self, speed: str = "1", seed: int = 0, airframe: str = "tilt_tri_2dof",
                  tlog: str | Path | None = None, extra_args: list[str] | None = None,
-                 log: IO[str] | None = None, signing_key_file: str | Path | None = None) -> None:
+                 log: IO[str] | None = None, signing_key_file: str | Path | None = None, sysid: int = 1) -> None:
         self.gcs_port = free_udp_port()
+        self.sysid = sysid
         self.cmd = [sys.executable, "-m", "autopilot.sil", "--airframe", airframe, "--speed", speed,
                     "--seed", str(seed), "--mavlink", f"udpout:127.0.0.1:{self.gcs_port}", "--mavlink-port", "0",
-                    "--quiet"]
+                    "--sysid", str(sysid), "--quiet"]
         if tlog is not None:
             self.cmd += ["--tlog", str(tlog)]
         self.signing_key = None if signing_key_file is None else load_key(signing_key_file)
@@ -47,6 +48,7 @@ class SilSession:
     def __enter__(self) -> tuple[SilSession, GroundStation]:
         out = self.log if self.log is not None else subprocess.DEVNULL
         self.gs = GroundStation(f"udpin:127.0.0.1:{self.gcs_port}", signing_key=self.signing_key)
+        self.gs.target_system = self.sysid
         self.proc = subprocess.Popen(self.cmd, stdout=out, stderr=out, text=True)
         return self, self.gs
 

@@ -6586,6 +6586,7 @@ MAVLINK_MSG_ID_TRI_CONTROLLER_STATUS = 23004
 MAVLINK_MSG_ID_TRI_SIM_FAULT = 23005
 MAVLINK_MSG_ID_TRI_SIM_STATUS = 23006
 MAVLINK_MSG_ID_TRI_CIRCLE_STATUS = 23007
+MAVLINK_MSG_ID_TRI_ACTUATOR_HEALTH = 23008
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
 MAVLINK_MSG_ID_MISSION_CHECKSUM = 53
 MAVLINK_MSG_ID_RADIO_RC_CHANNELS = 420
@@ -7164,6 +7165,55 @@ class MAVLink_tri_circle_status_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_tri_circle_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_tri_actuator_health_message(MAVLink_message):
+    """
+    Actuator health as the autopilot estimates it from
+    TRI_ACTUATOR_STATE (commanded versus measured rotor speed or
+    torque, servo angle), as the allocator uses it, and what the
+    allocation gives up because of it.
+    """
+
+    id = MAVLINK_MSG_ID_TRI_ACTUATOR_HEALTH
+    msgname = "TRI_ACTUATOR_HEALTH"
+    fieldnames = ["time_usec", "changed_usec", "efficiency", "stuck_angle", "stuck", "dead", "axes_given_up", "axes_lost", "uncontrollable"]
+    ordered_fieldnames = ["time_usec", "changed_usec", "efficiency", "stuck_angle", "stuck", "dead", "axes_given_up", "axes_lost", "uncontrollable"]
+    fieldtypes = ["uint64_t", "uint64_t", "float", "float", "uint16_t", "uint16_t", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {"stuck": "bitmask", "dead": "bitmask", "axes_given_up": "bitmask", "axes_lost": "bitmask"}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "changed_usec": "us", "stuck_angle": "rad"}
+    native_format = bytearray(b"<QQffHHBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    lengths = [1, 1, 16, 16, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 16, 16, 0, 0, 0, 0, 0]
+    crc_extra = 142
+    unpacker = struct.Struct("<QQ16f16fHHBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, changed_usec: int, efficiency: Sequence[float], stuck_angle: Sequence[float], stuck: int, dead: int, axes_given_up: int, axes_lost: int, uncontrollable: int):
+        MAVLink_message.__init__(self, MAVLink_tri_actuator_health_message.id, MAVLink_tri_actuator_health_message.msgname)
+        self._fieldnames = MAVLink_tri_actuator_health_message.fieldnames
+        self._instance_field = MAVLink_tri_actuator_health_message.instance_field
+        self._instance_offset = MAVLink_tri_actuator_health_message.instance_offset
+        self.time_usec = time_usec
+        self.changed_usec = changed_usec
+        self.efficiency = efficiency
+        self.stuck_angle = stuck_angle
+        self.stuck = stuck
+        self.dead = dead
+        self.axes_given_up = axes_given_up
+        self.axes_lost = axes_lost
+        self.uncontrollable = uncontrollable
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.changed_usec, self.efficiency[0], self.efficiency[1], self.efficiency[2], self.efficiency[3], self.efficiency[4], self.efficiency[5], self.efficiency[6], self.efficiency[7], self.efficiency[8], self.efficiency[9], self.efficiency[10], self.efficiency[11], self.efficiency[12], self.efficiency[13], self.efficiency[14], self.efficiency[15], self.stuck_angle[0], self.stuck_angle[1], self.stuck_angle[2], self.stuck_angle[3], self.stuck_angle[4], self.stuck_angle[5], self.stuck_angle[6], self.stuck_angle[7], self.stuck_angle[8], self.stuck_angle[9], self.stuck_angle[10], self.stuck_angle[11], self.stuck_angle[12], self.stuck_angle[13], self.stuck_angle[14], self.stuck_angle[15], self.stuck, self.dead, self.axes_given_up, self.axes_lost, self.uncontrollable), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_tri_actuator_health_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_protocol_version_message(MAVLink_message):
@@ -17667,6 +17717,7 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_TRI_SIM_FAULT: MAVLink_tri_sim_fault_message,
     MAVLINK_MSG_ID_TRI_SIM_STATUS: MAVLink_tri_sim_status_message,
     MAVLINK_MSG_ID_TRI_CIRCLE_STATUS: MAVLink_tri_circle_status_message,
+    MAVLINK_MSG_ID_TRI_ACTUATOR_HEALTH: MAVLink_tri_actuator_health_message,
     MAVLINK_MSG_ID_PROTOCOL_VERSION: MAVLink_protocol_version_message,
     MAVLINK_MSG_ID_MISSION_CHECKSUM: MAVLink_mission_checksum_message,
     MAVLINK_MSG_ID_RADIO_RC_CHANNELS: MAVLink_radio_rc_channels_message,
@@ -18534,6 +18585,46 @@ class MAVLink(object):
 
         """
         self.send(self.tri_circle_status_encode(time_usec, h, e, e_dot, theta_d_dot, u_v, radius, step), force_mavlink1=force_mavlink1)
+
+    def tri_actuator_health_encode(self, time_usec: int, changed_usec: int, efficiency: Sequence[float], stuck_angle: Sequence[float], stuck: int, dead: int, axes_given_up: int, axes_lost: int, uncontrollable: int) -> MAVLink_tri_actuator_health_message:
+        """
+        Actuator health as the autopilot estimates it from TRI_ACTUATOR_STATE
+        (commanded versus measured rotor speed or torque, servo
+        angle), as the allocator uses it, and what the allocation
+        gives up because of it.
+
+        time_usec                 : Timestamp (time since system boot / simulation start). [us] (type:uint64_t)
+        changed_usec              : Time of the last change of this health (same clock); 0 if it never changed. [us] (type:uint64_t)
+        efficiency                : Per output channel: a motor's efficiency, delivered over commanded thrust (speed motors) or torque (torque motors), 1 healthy, 0 dead; NaN for channels that drive no motor. (type:float)
+        stuck_angle               : Per output channel: the angle a stuck tilt servo is stuck at; NaN for a servo that moves and for channels that drive no servo. [rad] (type:float)
+        stuck                     : Bitmask over output channels: bit n set = the servo on channel n is stuck. (type:uint16_t)
+        dead                      : Bitmask over output channels: bit n set = the motor on channel n is dead. (type:uint16_t)
+        axes_given_up             : Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): the current allocation does not achieve the requested wrench on this axis (see TRI_ALLOCATION_STATUS). (type:uint8_t)
+        axes_lost                 : Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): with this health, the best allocation of the level hover wrench misses this axis. (type:uint8_t)
+        uncontrollable            : 1 if the allocation cannot balance the vehicle any more with this health (an axis of its first priority, vertical thrust, roll or pitch, is lost at hover), 0 otherwise. (type:uint8_t)
+
+        """
+        return MAVLink_tri_actuator_health_message(time_usec, changed_usec, efficiency, stuck_angle, stuck, dead, axes_given_up, axes_lost, uncontrollable)
+
+    def tri_actuator_health_send(self, time_usec: int, changed_usec: int, efficiency: Sequence[float], stuck_angle: Sequence[float], stuck: int, dead: int, axes_given_up: int, axes_lost: int, uncontrollable: int, force_mavlink1: bool = False) -> None:
+        """
+        Actuator health as the autopilot estimates it from TRI_ACTUATOR_STATE
+        (commanded versus measured rotor speed or torque, servo
+        angle), as the allocator uses it, and what the allocation
+        gives up because of it.
+
+        time_usec                 : Timestamp (time since system boot / simulation start). [us] (type:uint64_t)
+        changed_usec              : Time of the last change of this health (same clock); 0 if it never changed. [us] (type:uint64_t)
+        efficiency                : Per output channel: a motor's efficiency, delivered over commanded thrust (speed motors) or torque (torque motors), 1 healthy, 0 dead; NaN for channels that drive no motor. (type:float)
+        stuck_angle               : Per output channel: the angle a stuck tilt servo is stuck at; NaN for a servo that moves and for channels that drive no servo. [rad] (type:float)
+        stuck                     : Bitmask over output channels: bit n set = the servo on channel n is stuck. (type:uint16_t)
+        dead                      : Bitmask over output channels: bit n set = the motor on channel n is dead. (type:uint16_t)
+        axes_given_up             : Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): the current allocation does not achieve the requested wrench on this axis (see TRI_ALLOCATION_STATUS). (type:uint8_t)
+        axes_lost                 : Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): with this health, the best allocation of the level hover wrench misses this axis. (type:uint8_t)
+        uncontrollable            : 1 if the allocation cannot balance the vehicle any more with this health (an axis of its first priority, vertical thrust, roll or pitch, is lost at hover), 0 otherwise. (type:uint8_t)
+
+        """
+        self.send(self.tri_actuator_health_encode(time_usec, changed_usec, efficiency, stuck_angle, stuck, dead, axes_given_up, axes_lost, uncontrollable), force_mavlink1=force_mavlink1)
 
     def protocol_version_encode(self, version: int, min_version: int, max_version: int, spec_version_hash: Sequence[int], library_version_hash: Sequence[int]) -> MAVLink_protocol_version_message:
         """

@@ -145,6 +145,18 @@
       <field type="float" name="radius" units="m">Radius of the circle asked for; NaN when no circle is flown.</field>
       <field type="uint8_t" name="step">0: no circle; 1: the 1st step alone (position on the circle); 2: the 2nd step too (the front turned to the centre).</field>
     </message>
+    <message id="23008" name="TRI_ACTUATOR_HEALTH">
+      <description>Actuator health as the autopilot estimates it from TRI_ACTUATOR_STATE (commanded versus measured rotor speed or torque, servo angle), as the allocator uses it, and what the allocation gives up because of it.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot / simulation start).</field>
+      <field type="uint64_t" name="changed_usec" units="us">Time of the last change of this health (same clock); 0 if it never changed.</field>
+      <field type="float[16]" name="efficiency">Per output channel: a motor's efficiency, delivered over commanded thrust (speed motors) or torque (torque motors), 1 healthy, 0 dead; NaN for channels that drive no motor.</field>
+      <field type="float[16]" name="stuck_angle" units="rad">Per output channel: the angle a stuck tilt servo is stuck at; NaN for a servo that moves and for channels that drive no servo.</field>
+      <field type="uint16_t" name="stuck" display="bitmask">Bitmask over output channels: bit n set = the servo on channel n is stuck.</field>
+      <field type="uint16_t" name="dead" display="bitmask">Bitmask over output channels: bit n set = the motor on channel n is dead.</field>
+      <field type="uint8_t" name="axes_given_up" display="bitmask">Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): the current allocation does not achieve the requested wrench on this axis (see TRI_ALLOCATION_STATUS).</field>
+      <field type="uint8_t" name="axes_lost" display="bitmask">Bitmask over the body wrench axes X, Y, Z, L, M, N (bits 0..5): with this health, the best allocation of the level hover wrench misses this axis.</field>
+      <field type="uint8_t" name="uncontrollable">1 if the allocation cannot balance the vehicle any more with this health (an axis of its first priority, vertical thrust, roll or pitch, is lost at hover), 0 otherwise.</field>
+    </message>
     <!-- PROTOCOL_VERSION is mavlink/mavlink's (minimal.xml, later common.xml), absent from the ArduPilot copy of the
          XML that pymavlink ships; copied here field for field so its CRC extra (217) matches QGC and MAVSDK. -->
     <message id="300" name="PROTOCOL_VERSION">

@@ -1,6 +1,7 @@
-"""``tri-sim``: the physics process. Listens for one autopilot on TCP and runs the sim loop.
+"""``tri-sim``: the physics process. Listens for one autopilot (TCP, or the zenoh bus) and runs the sim loop.
 
     tri-sim [--airframe NAME_OR_PATH] [--host 127.0.0.1] [--port 4560] [--port-file PATH]
+            [--link tcp:HOST:PORT | --link zenoh:SPEC --sysid N]
             [--speed 1|N|max] [--realtime] [--seed INT] [--initial-position N E D]
             [--initial-attitude ROLL PITCH YAW] [--initial-velocity VN VE VD] [--initial-rates P Q R]
             [--air-start] [--disturbance-window START END]... [--duration SECONDS] [--quiet]
@@ -9,7 +10,13 @@
 placed in the air without it falls until the autopilot spins its rotors up); the paper-002 airframe,
 which has no hover equilibrium, is started this way by its scenario, as the paper does.
 
-stdout carries exactly one line, ``tri-sim: listening on tcp:HOST:PORT``; everything else
+--link zenoh:SPEC serves the sim link on the bus (simulator/zenoh_link.py; SPEC as in
+mavlink_dialect/zenoh_bus.py: ``tcp/ROUTER:7447`` through a router, ``listen:tcp/HOST:PORT`` for an
+autopilot that connects straight to this process), under ``tri/<--sysid>/sim``; the autopilot is
+started with ``--sim zenoh:SPEC --sysid N``.
+
+stdout carries exactly one line, ``tri-sim: listening on ENDPOINT`` (``tcp:HOST:PORT``, or
+``zenoh:SPEC`` with a listening port 0 resolved); everything else
 (connections, faults, the exit summary) goes to stderr. SIGINT / SIGTERM stop the loop,
 close the sockets, print the summary and exit 0.
 """
@@ -26,7 +33,7 @@ from types import FrameType
 from airframes import AirframeError, available_airframes, load_airframe, with_loop_rate
 from simulator.lockstep import SimLoop, timing_from_airframe
 from simulator.rigid_body import quat_from_euler
-from simulator.sim_link import SimLink, TcpServerTransport, write_port_file
+from simulator.sim_link import Log, SimLink, SimTransport, TcpServerTransport, write_port_file
 from simulator.torque_vehicle import build_vehicle
 
 
@@ -59,7 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop-rate", type=float, default=None, help="override the airframe's control / lockstep rate (Hz)")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=4560, help="TCP port; 0 = ephemeral")
-    p.add_argument("--port-file", help="write the listening port number to this file")
+    p.add_argument("--port-file", help="write the listening port number to this file (TCP)")
+    p.add_argument("--link", default=None, metavar="ENDPOINT",
+                   help="tcp:HOST:PORT (as --host/--port) or zenoh:SPEC (the sim link on the zenoh bus)")
+    p.add_argument("--sysid", type=int, default=1,
+                   help="the vehicle's system id: the sim link's keys on the bus, tri/<sysid>/sim (default 1)")
     p.add_argument("--speed", type=_speed, default=1.0, help="lockstep pacing: 1 (real time), N, or max")
     p.add_argument("--realtime", action="store_true", help="free-running on the wall clock, no lockstep")
     p.add_argument("--seed", type=int, default=0)
@@ -99,6 +110,29 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def open_transport(args: argparse.Namespace, log: Log) -> SimTransport:
+    """The sim link's transport from --link (or --host / --port); ValueError / OSError say why not."""
+    spec = args.link or f"tcp:{args.host}:{args.port}"
+    kind, _, rest = spec.partition(":")
+    if kind == "zenoh":
+        from mavlink_dialect.zenoh_bus import BusError
+        from simulator.zenoh_link import ZenohServerTransport
+
+        if not 1 <= args.sysid <= 255:
+            raise ValueError(f"--sysid {args.sysid}: expected 1..255")
+        try:
+            return ZenohServerTransport(rest, args.sysid, log)
+        except BusError as e:
+            raise ValueError(str(e)) from None
+    host, _, port = rest.rpartition(":")
+    if kind != "tcp" or not host or not port.isdigit():
+        raise ValueError(f"bad --link {spec!r}: expected tcp:HOST:PORT or zenoh:SPEC")
+    try:
+        return TcpServerTransport(host, int(port), log)
+    except OSError as e:
+        raise OSError(f"cannot listen on {host}:{port}: {e}") from e
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
@@ -131,29 +165,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.resend_timeout <= 0.0:
         return fail("--resend-timeout must be > 0")
 
-    try:
-        transport = TcpServerTransport(args.host, args.port, log)
-    except OSError as e:
-        return fail(f"cannot listen on {args.host}:{args.port}: {e}")
-    link = SimLink(transport)
-    loop = SimLoop(
-        vehicle,
-        link,
-        speed=args.speed,
-        realtime=args.realtime,
-        duration_s=args.duration,
-        resend_timeout_s=args.resend_timeout,
-        log=log,
-    )
+    loops: list[SimLoop] = []
+    stop_early: list[bool] = []
 
     def request_stop(signum: int, _frame: FrameType | None) -> None:
-        loop.stop_requested = True
+        stop_early.append(True)
+        for lp in loops:
+            lp.stop_requested = True
 
+    # before the transport opens: a zenoh session left open on an early signal would keep us alive
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
+    try:
+        transport = open_transport(args, log)
+    except (OSError, ValueError) as e:
+        return fail(str(e))
+    link = SimLink(transport)
+    try:
+        loop = SimLoop(
+            vehicle,
+            link,
+            speed=args.speed,
+            realtime=args.realtime,
+            duration_s=args.duration,
+            resend_timeout_s=args.resend_timeout,
+            log=log,
+        )
+    except ValueError as e:
+        link.close()
+        return fail(str(e))
+    loops.append(loop)
+    loop.stop_requested = bool(stop_early)
 
     try:
-        if args.port_file:
+        if args.port_file and isinstance(transport, TcpServerTransport):
             write_port_file(args.port_file, transport.port)
         print(f"tri-sim: listening on {transport.description}", flush=True)
         log(

@@ -1,7 +1,8 @@
 """The simulator's side of the sim link: a byte transport plus MAVLink framing.
 
-``SimTransport`` is the one small interface a transport implements (TCP server here; UDP or
-zenoh later): wait for a peer, send bytes, receive bytes with a timeout, close. ``SimLink``
+``SimTransport`` is the one small interface a transport implements (the TCP server here, the
+zenoh bus in simulator/zenoh_link.py; tri-sim --link picks one): wait for a peer, send bytes,
+receive bytes with a timeout, close. ``SimLink``
 frames MAVLink 2 on top of any transport with the dialect's parser, drops and counts
 malformed frames, and never raises on input.
 """

@@ -27,6 +27,7 @@ EXPECTED_MESSAGES = {
     "TRI_CONTROLLER_STATUS",
     "TRI_SIM_FAULT",
     "TRI_SIM_STATUS",
+    "TRI_ACTUATOR_HEALTH",
     "PROTOCOL_VERSION",  # a standard message missing from the pymavlink copy of the XML, carried here
 }
 
@@ -211,6 +212,10 @@ SAMPLES = {
                               u_v=0.871, radius=0.5, step=2),
     "TRI_SIM_STATUS": dict(time_usec=2**63 + 1, faults_active=(1 << 2) | (1 << 4), disturbance_active=1,
                            disturbance=[0.5, -0.25, 1.0, NAN, -0.1, 0.05], real_time_factor=0.98),
+    "TRI_ACTUATOR_HEALTH": dict(time_usec=8_000_000, changed_usec=7_512_000,
+                                efficiency=[0.0, 1.0, 0.6] + [NAN] * 13,
+                                stuck_angle=[NAN] * 6 + [0.2] + [NAN] * 9, stuck=1 << 6, dead=1 << 0,
+                                axes_given_up=0b010100, axes_lost=0b010100, uncontrollable=1),
 }
 
 

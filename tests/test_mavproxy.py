@@ -22,7 +22,7 @@ from airframe_sets import HOVER_AIRFRAMES
 from airframes import load_airframe
 from autopilot.app import Autopilot
 from autopilot.gcs.link import GcsLink
-from gcs_tools.client import PX4_HOLD, PX4_OFFBOARD
+from gcs_tools.client import PX4_OFFBOARD
 from gcs_tools.params_client import param_get, real32
 from gcs_tools.sil_session import SilSession, free_udp_port
 from mavlink_dialect import mavlink as ml
@@ -72,30 +72,35 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
             mp.sendline("param fetch MPC_LAND_SPEED")  # and MAVProxy reads the new value back
             mp.expect(r"MPC_LAND_SPEED = 0\.6")
 
-            mp.sendline("mode LOITER")
+            # the ArduPilot way, as MAVProxy's users and ArduPilot's autotest fly: GUIDED, arm, take off,
+            # go to a position, land; the vehicle stays in GUIDED through the take-off
+            mp.sendline("mode GUIDED")
             mp.expect("DO_SET_MODE: ACCEPTED")
+            mp.expect("Mode GUIDED")  # MAVProxy names the mode: its HEARTBEAT carries ArduCopter's number now
             mp.sendline("arm throttle")
             mp.expect("COMPONENT_ARM_DISARM: ACCEPTED")
             mp.sendline("takeoff 3")
             mp.expect("NAV_TAKEOFF: ACCEPTED")
-            gs.wait_until(lambda: gs.px4_mode == PX4_HOLD and gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
+            gs.wait_until(lambda: gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
                           and abs(gs.position()[2] + 3.0) < 0.02 and abs(gs.latest["LOCAL_POSITION_NED"].vz) < 0.05,
                           20.0, "take-off to 3 m")  # settled: BODY_NED offsets start where the vehicle is
+            assert gs.px4_mode == PX4_OFFBOARD  # still GUIDED (PX4's OFFBOARD number in the HEARTBEAT)
             start = gs.position()
-
-            mp.sendline("mode GUIDED")  # ArduPilot's GUIDED: OFFBOARD without a setpoint stream
-            mp.expect("DO_SET_MODE: ACCEPTED")
-            gs.wait_until(lambda: gs.px4_mode == PX4_OFFBOARD, 5.0, "OFFBOARD in the HEARTBEAT")
-            mp.sendline("position 1 0 0")  # 1 m forward of where it is (heading north)
-            target = (start[0] + 1.0, start[1], start[2])
+            mp.sendline("position 2 0 -1")  # BODY_NED: 2 m forward (heading north), 1 m up
+            target = (start[0] + 2.0, start[1], start[2] - 1.0)
 
             def there() -> bool:
-                p = gs.position()
-                return math.dist(p, target) < 0.05
+                return math.dist(gs.position(), target) < 0.05
 
             gs.wait_until(there, 15.0, f"the position {target}")
             gs.wait_sim_time(2.0)  # one target, no stream: GUIDED keeps it (no stream-loss failsafe)
             assert there() and gs.px4_mode == PX4_OFFBOARD
+            mp.sendline("mode LAND")
+            mp.expect("DO_SET_MODE: ACCEPTED")
+            mp.expect("Mode LAND")
+            gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 30.0,
+                          "landing")
+            assert math.dist(gs.position()[:2], target[:2]) < 0.1  # landed where it was
             assert sil.alive()
         finally:
             mp.terminate(force=True)

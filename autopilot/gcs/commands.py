@@ -10,9 +10,10 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from autopilot.commander import ACCEPTED, DENIED, FAILED, UNSUPPORTED
+from autopilot.gcs.mode_style import ARDUPILOT
 from autopilot.gcs.on_request import ON_REQUEST
 from autopilot.gcs.telemetry import STREAMS
-from autopilot.modes import ARDUPILOT_GUIDED, mode_from_do_set_mode
+from autopilot.modes import ARDUPILOT_GUIDED, FlightMode, do_set_mode_style, mode_from_do_set_mode
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -46,10 +47,15 @@ def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
 def do_set_mode(ap: Autopilot, p: Params) -> tuple[int, str]:
     if not int(p[0]) & ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         return DENIED, "mode refused: only custom modes are supported"
-    mode = mode_from_do_set_mode(p[1], p[2])
+    styles = ap.mode_styles
+    msg = ap.current_message
+    styles.learn(msg, do_set_mode_style(p[1], p[2]))
+    style = styles.style(msg)
+    mode = mode_from_do_set_mode(p[1], p[2], style)
     if mode is None:
         return DENIED, f"mode refused: unknown mode {p[1]:.0f}/{p[2]:.0f}"
-    return ap.commander.set_mode(mode, ap.t, guided=int(p[1]) == ARDUPILOT_GUIDED and int(p[2]) == 0)
+    guided = mode == FlightMode.OFFBOARD and (style == ARDUPILOT or int(p[1]) == ARDUPILOT_GUIDED and int(p[2]) == 0)
+    return ap.commander.set_mode(mode, ap.t, guided=guided)
 
 
 @command(ml.MAV_CMD_NAV_TAKEOFF)

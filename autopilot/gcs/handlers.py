@@ -9,7 +9,7 @@ from autopilot.commander import UNSUPPORTED
 from autopilot.gcs.command_frames import command_int_xyz
 from autopilot.gcs.commands import COMMANDS
 from autopilot.gcs.setpoints import SetpointRejected, attitude_goal_from_message, position_goal_from_message
-from autopilot.guidance.goals import propagate_attitude, propagate_position
+from autopilot.guidance.goals import PositionGoal, propagate_attitude, propagate_position
 from autopilot.modes import ARDUPILOT_GUIDED, mode_from_set_mode_message
 from mavlink_dialect import mavlink as ml
 
@@ -77,6 +77,7 @@ def command_int(ap: Autopilot, msg: Any) -> None:
 def set_mode(ap: Autopilot, msg: Any) -> None:
     if msg.target_system not in (0, ap.sysid):
         return
+    ap.mode_styles.learn(msg, "ardupilot" if int(msg.custom_mode) < 65536 else "px4")
     mode = mode_from_set_mode_message(int(msg.custom_mode))
     if mode is None:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"mode refused: unknown custom mode {msg.custom_mode}")
@@ -104,8 +105,9 @@ def _reject(ap: Autopilot, reason: str) -> None:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
 
 
-@handles("SET_POSITION_TARGET_LOCAL_NED")
-def set_position_target(ap: Autopilot, msg: Any) -> None:
+def accept_position_target(ap: Autopilot, msg: Any, parse: Callable[[], PositionGoal]) -> None:
+    """A SET_POSITION_TARGET_* for us: refused where the airframe cannot hold a point, or when parse()
+    finds it malformed (counted, with a STATUSTEXT); else the offboard goal, propagated by its age."""
     if not for_us(ap, msg):
         return
     caps = ap.airframe.capabilities
@@ -113,11 +115,16 @@ def set_position_target(ap: Autopilot, msg: Any) -> None:
         _reject(ap, f"setpoint refused: {caps.no_hover_reason}")
         return
     try:
-        goal = position_goal_from_message(msg, ap.state)
+        goal = parse()
     except SetpointRejected as e:
         _reject(ap, str(e))
         return
     ap.offboard_position_goal(propagate_position(goal, message_age(ap, msg)))
+
+
+@handles("SET_POSITION_TARGET_LOCAL_NED")
+def set_position_target(ap: Autopilot, msg: Any) -> None:
+    accept_position_target(ap, msg, lambda: position_goal_from_message(msg, ap.state))
 
 
 @handles("SET_ATTITUDE_TARGET")
@@ -137,10 +144,19 @@ def set_attitude_target(ap: Autopilot, msg: Any) -> None:
 
 @handles("TRI_SIM_FAULT")
 def sim_fault(ap: Autopilot, msg: Any) -> None:
-    """Fault injection is the simulator's: forward it over the sim link, as a router would."""
+    """Fault injection is the simulator's: forward it over the sim link, as a router would. The health
+    monitor sees the notice too, but only a clearing one acts (its estimators restart); an injected
+    fault must be found from the feedback, as on a real vehicle (autopilot/health/monitor.py)."""
     ap.forward_to_sim(msg)
+    ap.health.on_fault_notice(int(msg.fault), int(msg.index), float(msg.value), bool(msg.enable))
 
 
 @handles("HEARTBEAT")
 def heartbeat(ap: Autopilot, msg: Any) -> None:
-    ap.counters["gcs_heartbeats"] += 1
+    """A ground station is a HEARTBEAT of type MAV_TYPE_GCS, from any peer (QGroundControl, MAVProxy,
+    MAVSDK all send one at 1 Hz): it feeds the link-loss failsafe (COM_DL_LOSS_T, NAV_DLL_ACT). Other
+    vehicles' and companions' heartbeats are counted only."""
+    ap.counters["heartbeats"] += 1
+    if msg.type == ml.MAV_TYPE_GCS:
+        ap.counters["gcs_heartbeats"] += 1
+        ap.commander.gcs_heartbeat(ap.t)

@@ -1,7 +1,14 @@
 """The ground-station link: MAVLink framing over one or more transports, plus the tlog.
 
-Outgoing messages are packed once (sysid 1, compid 1) and written to every transport.
-Incoming bytes are parsed per peer; bad frames are dropped and counted, never raised.
+Outgoing messages are packed once (our sysid, default 1, tri-autopilot --sysid; compid 1) and written
+to every transport.
+Incoming bytes: on a datagram transport (UDP, ``Transport.datagrams``) every datagram is parsed on
+its own, as UDP carries whole frames: a partial frame left at its end is dropped and counted, never
+joined to the next datagram (else a datagram ending in a header that promises 240 bytes would eat
+the valid frames that follow from the same sender). One parser per transport serves every sender
+then: its buffer is cleared after each datagram, so a flood from many source ports costs no memory.
+A stream transport (TCP, serial) keeps one parser per peer, whose buffer carries a frame split
+across reads. Bad frames are dropped and counted (``rx_bad``, SYS_STATUS.errors_comm), never raised.
 The tlog holds every frame in and out, each prefixed by the autopilot clock in µs
 (big-endian uint64, the .tlog convention; in lockstep that clock is sim time).
 With MAVLink 2 signing on (signing.py) every outgoing frame is signed and an incoming one is
@@ -17,17 +24,18 @@ from autopilot.gcs.signing import LinkSigning
 from autopilot.gcs.transport import Peer, Transport
 from mavlink_dialect import mavlink, new_mav
 
-SYSID, COMPID = 1, 1
+SYSID, COMPID = 1, 1  # SYSID: the default; a link's own is GcsLink.sysid
 STATUSTEXT_LEN = 50  # characters in one STATUSTEXT
 STATUSTEXT_MAX = 200  # longest text sent (four chunks)
 
 
 class GcsLink:
     def __init__(self, transports: list[Transport], tlog: BinaryIO | None = None,
-                 signing: LinkSigning | None = None) -> None:
+                 signing: LinkSigning | None = None, sysid: int = SYSID) -> None:
         self.transports = transports
-        self.mav = new_mav(SYSID, COMPID)
-        self._parsers: dict[tuple[int, Peer], Any] = {}
+        self.sysid = sysid
+        self.mav = new_mav(sysid, COMPID)
+        self._parsers: dict[tuple[int, Peer | None], Any] = {}  # peer None: a datagram transport's
         self.tlog = tlog
         self.clock_us = 0
         self.rx_frames = 0
@@ -36,6 +44,10 @@ class GcsLink:
         self._statustext_id = 0  # id of the last chunked STATUSTEXT
         self.signing = signing or LinkSigning()  # off unless given a key
         self.signing.attach(self.mav)
+        for t in transports:  # a transport paced by vehicle time (a script) reads the link's clock
+            bind = getattr(t, "bind_clock", None)
+            if bind is not None:
+                bind(lambda: self.clock_us)
 
     def _log(self, data: bytes | bytearray) -> None:
         if self.tlog is not None:
@@ -49,22 +61,54 @@ class GcsLink:
         for t in self.transports:
             t.send(data)
 
-    def receive(self) -> list[Any]:
-        msgs = []
+    def send_variants(self, msg: Any, variants: dict[tuple[int, Peer], Any]) -> None:
+        """msg to everyone but the peers in variants, which get their own message instead (a
+        HEARTBEAT with ArduPilot's mode numbers for a ground station that speaks them). A transport
+        that cannot address peers (no send_to) gets msg only."""
+        if not variants:
+            self.send(msg)
+            return
+        self.signing.before_send()
+        data = msg.pack(self.mav)
+        self.tx_frames += 1
+        self._log(data)
+        packed: dict[int, bytes] = {}
         for ti, t in enumerate(self.transports):
+            mine = {peer: v for (tj, peer), v in variants.items() if tj == ti}
+            if not mine or not hasattr(t, "send_to"):
+                t.send(data)
+                continue
+            t.send(data, exclude=set(mine))  # type: ignore[call-arg]
+            for peer, v in mine.items():
+                key = id(v)
+                if key not in packed:
+                    self.signing.before_send()
+                    packed[key] = v.pack(self.mav)
+                    self.tx_frames += 1
+                    self._log(packed[key])
+                t.send_to(peer, packed[key])  # type: ignore[attr-defined]
+
+    def _parser(self, key: tuple[int, Peer | None]) -> Any:
+        parser = self._parsers.get(key)
+        if parser is None:
+            parser = self._parsers[key] = new_mav(self.sysid, COMPID)
+        return parser
+
+    def receive(self) -> list[Any]:
+        msgs: list[Any] = []
+        for ti, t in enumerate(self.transports):
+            whole_frames = getattr(t, "datagrams", False)  # a transport that does not say is a stream
             for data, peer in t.receive():
-                key = (ti, peer)
-                parser = self._parsers.get(key)
-                if parser is None:
-                    parser = new_mav(SYSID, COMPID)
-                    self._parsers[key] = parser
+                parser = self._parser((ti, None) if whole_frames else (ti, peer))
                 try:
-                    parsed = parser.parse_buffer(data) or []
+                    parsed = parser.parse_buffer(data) or ()
                 except Exception:  # pymavlink raises on some malformed input even when robust
                     self.rx_bad += 1
-                    parser.buf = bytearray()
-                    parser.buf_index = 0
+                    _clear(parser)
                     continue
+                if whole_frames and parser.buf_len():  # a frame cut off at the datagram's end
+                    self.rx_bad += 1
+                    _clear(parser)
                 for m in parsed:
                     if m.get_type() == "BAD_DATA":
                         self.rx_bad += 1
@@ -73,8 +117,9 @@ class GcsLink:
                     self._log(m.get_msgbuf())
                     if not self.signing.admit(m):  # signing on: unsigned / wrongly signed, counted
                         continue
+                    m.link_peer = (ti, peer)  # where it came from: a reply or a variant goes back there
                     if m.get_type() == "SETUP_SIGNING":  # the link's own business: it owns the key
-                        severity, text = self.signing.setup(m, peer, SYSID)
+                        severity, text = self.signing.setup(m, peer, self.sysid)
                         if text:
                             self.statustext(severity, text)
                         continue
@@ -101,3 +146,11 @@ class GcsLink:
             t.close()
         if self.tlog is not None:
             self.tlog.close()
+
+
+def _clear(parser: Any) -> None:
+    """Forget a pymavlink parser's partial frame: the state of a freshly made one, without making one."""
+    parser.buf = bytearray()
+    parser.buf_index = 0
+    parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+    parser.have_prefix_error = False

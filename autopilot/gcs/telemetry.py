@@ -10,6 +10,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from autopilot.modes import ARDUPILOT_NUMBER
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -56,6 +57,26 @@ def heartbeat(ap: Autopilot) -> Any:
     return ml.MAVLink_heartbeat_message(
         ml.MAV_TYPE_TRICOPTER, ml.MAV_AUTOPILOT_GENERIC, base, st.mode.custom_mode, status, 3
     )
+
+
+NO_VARIANTS: dict[Any, Any] = {}
+
+
+def peer_variants(ap: Autopilot, name: str, msg: Any) -> dict[Any, Any]:
+    """Per ground station variants of a stream message: a HEARTBEAT for a client that speaks
+    ArduPilot's mode numbers carries ArduCopter's number of the mode (MAVProxy and DroneKit read
+    the mode's name from it), everyone else PX4's encoding (MAVSDK, QGroundControl)."""
+    if name != "HEARTBEAT":
+        return NO_VARIANTS
+    peers = ap.mode_styles.ardupilot_peers()
+    if not peers:
+        return NO_VARIANTS
+    number = ARDUPILOT_NUMBER.get(ap.commander.status.mode)
+    if number is None:
+        return NO_VARIANTS
+    variant = ml.MAVLink_heartbeat_message(msg.type, msg.autopilot, msg.base_mode, number, msg.system_status,
+                                           msg.mavlink_version)
+    return dict.fromkeys(peers, variant)
 
 
 @stream("SYS_STATUS", 1.0)
@@ -165,6 +186,16 @@ def allocation_status(ap: Autopilot) -> Any:
         ap.time_usec, list(a.requested), list(a.achieved), a.saturated_mask, ap.output.active_mask,
         min(a.iterations, 255), int(a.feasible),
     )
+
+
+@stream("TRI_ACTUATOR_HEALTH", 10.0)
+def actuator_health(ap: Autopilot) -> Any:
+    mon = ap.health
+    eff, angle, stuck, dead = mon.per_channel()
+    given_up = int(getattr(ap.allocator, "axes_given_up", 0)) if ap.last_allocation is not None else 0
+    return ml.MAVLink_tri_actuator_health_message(
+        ap.time_usec, mon.changed_usec, eff, angle, stuck, dead, given_up, mon.assessment.axes_given_up,
+        int(mon.uncontrollable))
 
 
 @stream("TRI_DISTURBANCE_ESTIMATE", 25.0)

@@ -200,7 +200,7 @@ class MissionExecutor:
             return done
         if isinstance(step, Land):
             if self._phase == "goto" and self._arrive(t, state, 0.2, 0.0):
-                self._begin_landing(state)
+                self._begin_landing(state, step.xy)  # onto the item's point, not where arrival was declared
             return False  # done when the commander has disarmed after touchdown (see update)
         if isinstance(step, ReturnHome):
             assert self._rtl is not None
@@ -233,9 +233,9 @@ class MissionExecutor:
             self._arrived_t = t
         return t - self._arrived_t >= hold_s
 
-    def _begin_landing(self, state: VehicleState) -> None:
+    def _begin_landing(self, state: VehicleState, xy: tuple[float, float] | None = None) -> None:
         self._phase = "landing"
-        self.commander.begin_land(state)
+        self.commander.begin_land(state, xy)
 
     def _change_speed(self, step: ChangeSpeed) -> None:
         if step.speed is not None and math.isnan(step.speed):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from autopilot.gcs.guided import GUIDED_WAYPOINT, guided_waypoint
 from autopilot.gcs.handlers import for_us, handles
 from mavlink_dialect import mavlink as ml
 
@@ -20,12 +21,19 @@ def mission_count(ap: Autopilot, msg: Any) -> None:
 @handles("MISSION_ITEM_INT")
 def mission_item_int(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        ap.mission.protocol.on_item(msg, ap.t)
+        _item(ap, msg)
 
 
 @handles("MISSION_ITEM")
 def mission_item(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
+        _item(ap, msg)
+
+
+def _item(ap: Autopilot, msg: Any) -> None:
+    if int(msg.current) == GUIDED_WAYPOINT:  # ArduPilot's "fly there", not part of an upload
+        guided_waypoint(ap, msg)
+    else:
         ap.mission.protocol.on_item(msg, ap.t)
 
 

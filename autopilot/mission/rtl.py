@@ -50,4 +50,4 @@ class ReturnToLaunch:
             speed = max(abs(v) for v in state.vel_ned)
             if horizontal_distance(state.pos_ned, (0.0, 0.0, 0.0)) < ARRIVED_M and speed < SETTLED_SPEED_M_S:
                 self.phase = "land"
-                self.commander.begin_land(state)
+                self.commander.begin_land(state, (0.0, 0.0))  # on home itself

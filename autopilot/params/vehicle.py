@@ -7,6 +7,7 @@ tick. Names follow PX4 where the meaning is the same (MIS_TAKEOFF_ALT, MPC_TKO_S
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -89,14 +90,60 @@ def guidance_params(ap: Autopilot) -> list[ParamSpec]:
 
 
 def failsafe_params(ap: Autopilot) -> list[ParamSpec]:
+    """Offboard loss (COM_OF_LOSS_T), crash and flip detection (FS_CRASH_*, PX4's FD_FAIL_*), ground-station
+    link loss (PX4's COM_DL_LOSS_T, NAV_DLL_ACT); the behaviour is described in autopilot/failsafes.py."""
     f = ap.airframe.autopilot.failsafe
+    live = ap.commander.failsafes.settings  # the defaults: the airframe file's values (or the code's)
 
     def timeout(v: float) -> None:
         ap.commander.offboard_timeout = v
 
-    return [spec("COM_OF_LOSS_T", float(f["offboard_loss_timeout_s"]), 0.05, 60.0,
-                 "Offboard setpoint stream silent this long (vehicle time): hold position", timeout, unit="s",
-                 source="failsafe.offboard_loss_timeout_s")]
+    def setting(attr: str, convert: Callable[[float], Any] = float) -> Apply:
+        def apply(v: float) -> None:
+            setattr(ap.commander.failsafes.settings, attr, convert(v))
+
+        return apply
+
+    def src(key: str) -> str:
+        return f"failsafe.{key}"
+
+    def deg(rad: float) -> float:
+        return round(math.degrees(rad), 6)  # 30, not 30.000000000000004
+
+    return [
+        spec("COM_OF_LOSS_T", float(f["offboard_loss_timeout_s"]), 0.05, 60.0,
+             "Offboard setpoint stream silent this long (vehicle time): hold position", timeout, unit="s",
+             source=src("offboard_loss_timeout_s")),
+        spec("FS_CRASH_CHECK", float(live.crash_check), 0.0, 1.0,
+             "Crash and flip detection: 1 disarms on a crash (lost control, stuck at the ground, flipped), 0 off",
+             setting("crash_check", bool), integer=True, source=src("crash_check")),
+        spec("FS_CRASH_ANG", deg(live.crash_angle_rad), 5.0, 180.0,
+             "Crash: thrust axis this far from the commanded one (the vertical where attitude has no setpoint)",
+             setting("crash_angle_rad", math.radians), unit="deg", source=src("crash_angle_deg")),
+        spec("FS_CRASH_SPD", live.crash_speed_m_s, 0.05, 20.0,
+             "Crash: the vehicle counts as not moving below this speed", setting("crash_speed_m_s"), unit="m/s",
+             source=src("crash_speed_m_s")),
+        spec("FS_CRASH_POS", live.crash_position_m, 0.1, 100.0,
+             "Crash: this far from the position reference (below it, at the ground) to count as stuck",
+             setting("crash_position_m"), unit="m", source=src("crash_position_error_m")),
+        spec("FS_CRASH_T", live.crash_time_s, 0.1, 30.0, "Crash: the conditions must hold this long",
+             setting("crash_time_s"), unit="s", source=src("crash_time_s")),
+        spec("FD_FAIL_R", deg(live.flip_roll_rad), 20.0, 180.0, "Flip at the ground: |roll| beyond this",
+             setting("flip_roll_rad", math.radians), unit="deg", source=src("flip_roll_deg")),
+        spec("FD_FAIL_P", deg(live.flip_pitch_rad), 20.0, 180.0, "Flip at the ground: |pitch| beyond this",
+             setting("flip_pitch_rad", math.radians), unit="deg", source=src("flip_pitch_deg")),
+        spec("FD_FAIL_R_TTRI", live.flip_roll_time_s, 0.02, 5.0, "Flip at the ground: roll beyond FD_FAIL_R this long",
+             setting("flip_roll_time_s"), unit="s", source=src("flip_roll_time_s")),
+        spec("FD_FAIL_P_TTRI", live.flip_pitch_time_s, 0.02, 5.0,
+             "Flip at the ground: pitch beyond FD_FAIL_P this long", setting("flip_pitch_time_s"), unit="s",
+             source=src("flip_pitch_time_s")),
+        spec("COM_DL_LOSS_T", live.gcs_loss_timeout_s, 1.0, 300.0,
+             "No ground-station HEARTBEAT for this long (vehicle time, after one was heard): NAV_DLL_ACT",
+             setting("gcs_loss_timeout_s"), unit="s", source=src("gcs_loss_timeout_s")),
+        spec("NAV_DLL_ACT", float(live.gcs_loss_action), 0.0, 3.0,
+             "Ground-station link loss action: 0 none, 1 hold (circle where it cannot hover), 2 return, 3 land",
+             setting("gcs_loss_action", int), integer=True, source=src("gcs_loss_action")),
+    ]
 
 
 def system_params(ap: Autopilot) -> list[ParamSpec]:

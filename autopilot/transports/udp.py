@@ -1,0 +1,62 @@
+"""PX4-SITL style UDP for the ground-station link: bound locally, sends to fixed targets and to
+every peer that wrote to it (at most MAX_PEERS learnt, so a flood of source ports costs nothing)."""
+
+from __future__ import annotations
+
+import select
+import socket
+
+from autopilot.transports.base import Peer
+
+
+class UdpTransport:
+    MAX_PEERS = 16
+    datagrams = True
+
+    def __init__(self, bind: Peer, targets: list[Peer], name: str = "udp") -> None:
+        self.name = name
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(bind)
+        self.sock.setblocking(False)
+        self.targets: list[Peer] = list(targets)
+        self.peers: list[Peer] = []
+        self.send_errors = 0
+
+    @property
+    def local_port(self) -> int:
+        return int(self.sock.getsockname()[1])
+
+    def receive(self) -> list[tuple[bytes, Peer]]:
+        out = []
+        for _ in range(256):  # bounded: a flood cannot starve the control loop
+            try:
+                data, peer = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # e.g. ICMP port unreachable surfaced on Linux
+                continue
+            if peer not in self.peers and peer not in self.targets and len(self.peers) < self.MAX_PEERS:
+                self.peers.append(peer)
+            out.append((data, peer))
+        return out
+
+    def wait(self, timeout_s: float) -> bool:
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
+        return bool(ready)
+
+    def send(self, data: bytes, exclude: frozenset[Peer] | set[Peer] = frozenset()) -> None:
+        """To every target and learnt peer (but those in exclude, which get a variant: send_to)."""
+        for peer in self.targets + self.peers:
+            if peer in exclude:
+                continue
+            self.send_to(peer, data)
+
+    def send_to(self, peer: Peer, data: bytes) -> None:
+        try:
+            self.sock.sendto(data, peer)
+        except OSError:
+            self.send_errors += 1
+
+    def close(self) -> None:
+        self.sock.close()

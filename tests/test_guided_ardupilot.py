@@ -1,0 +1,136 @@
+"""ArduPilot's GUIDED habits through real processes, flown as a DroneKit script flies (pymavlink).
+
+DroneKit's arm_and_takeoff then simple_goto: SET_MODE GUIDED (custom mode 4), arm, NAV_TAKEOFF,
+wait for the altitude, then a SET_POSITION_TARGET_GLOBAL_INT and a guided waypoint (MISSION_ITEM,
+current = 2). The vehicle stays in GUIDED throughout; CONDITION_YAW turns it; DO_CHANGE_SPEED sets
+the goto speed; RTL and BRAKE by ArduPilot's numbers; refusals with their reasons.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from airframe_sets import HOVER_AIRFRAMES
+from pymavlink import mavutil
+
+from autopilot.geo import local_to_global
+from gcs_tools.client import GroundStation
+from gcs_tools.sil_session import SilSession
+from mavlink_dialect import mavlink as ml
+
+HOME = (47.397742, 8.545594, 0.0)
+POS_ONLY = 0b0000_1111_1111_1000  # type_mask: position only (3576)
+
+
+def set_mode_arducopter(gs: GroundStation, number: int) -> None:
+    """DroneKit's vehicle.mode = VehicleMode(...): a SET_MODE message with ArduCopter's number."""
+    gs.conn.mav.set_mode_send(1, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, number)
+
+
+def mode_name(gs: GroundStation) -> str:
+    """The mode's name as DroneKit (vehicle.mode.name) and MAVProxy read it from the HEARTBEAT: for a
+    client that speaks ArduPilot's numbers the vehicle sends ArduCopter's."""
+    hb = gs.latest.get("HEARTBEAT")
+    return "" if hb is None else mavutil.mode_string_v10(hb)
+
+
+def goto_global_int(gs: GroundStation, ned: tuple[float, float, float], frame: int = 6) -> None:
+    lat, lon, alt = local_to_global(HOME, ned)
+    gs.conn.mav.set_position_target_global_int_send(gs.time_boot_ms, 1, 1, frame, POS_ONLY, round(lat * 1e7),
+                                                    round(lon * 1e7), alt - HOME[2], 0, 0, 0, 0, 0, 0, 0, 0)
+
+
+def guided_waypoint(gs: GroundStation, ned: tuple[float, float, float]) -> int:
+    """DroneKit's simple_goto: MISSION_ITEM, current = 2, GLOBAL_RELATIVE_ALT; returns the MISSION_ACK type."""
+    lat, lon, alt = local_to_global(HOME, ned)
+    acks: list[int] = []
+
+    def on(m) -> None:
+        if m.get_type() == "MISSION_ACK" and m.get_srcSystem() == 1:
+            acks.append(int(m.type))
+
+    gs.listeners.append(on)
+    try:
+        gs.conn.mav.mission_item_send(1, 1, 0, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT, ml.MAV_CMD_NAV_WAYPOINT, 2, 0,
+                                      0, 0, 0, 0, lat, lon, alt - HOME[2])
+        gs.wait_until(lambda: bool(acks), 3.0, "MISSION_ACK")
+    finally:
+        gs.listeners.remove(on)
+    return acks[0]
+
+
+def reach(gs: GroundStation, ned: tuple[float, float, float], timeout_s: float = 30.0) -> None:
+    gs.wait_until(lambda: math.dist(gs.position(), ned) < 0.05, timeout_s, f"the position {ned}")
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe):
+    with SilSession(speed="max", seed=51, airframe=airframe) as (sil, gs):
+        gs.wait_heartbeat()
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
+        # outside GUIDED a guided waypoint is refused, with the reason
+        gs.statustexts.clear()
+        assert guided_waypoint(gs, (1.0, 0.0, -3.0)) == ml.MAV_MISSION_ERROR
+        assert any("not in GUIDED" in s for s in gs.statustexts)
+
+        # arm_and_takeoff: GUIDED, arm, take off; wait for 95 % of the altitude, as DroneKit's loop does
+        set_mode_arducopter(gs, 4)
+        gs.wait_until(lambda: mode_name(gs) == "GUIDED", 3.0, "GUIDED")  # DroneKit waits for exactly this
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.wait_until(lambda: -gs.position()[2] >= 0.95 * 3.0, 20.0, "the take-off altitude")
+        assert mode_name(gs) == "GUIDED"  # still GUIDED: no AUTO.TAKEOFF / AUTO.LOITER in between
+
+        # a global target during the climb's last metres is flown at once, no stream, no mode change
+        target = (2.0, 1.0, -3.5)
+        goto_global_int(gs, target)
+        reach(gs, target)
+        gs.wait_sim_time(2.0)  # held without a stream
+        assert math.dist(gs.position(), target) < 0.05 and mode_name(gs) == "GUIDED"
+
+        # simple_goto: the guided waypoint
+        target = (-1.0, 2.0, -3.0)
+        assert guided_waypoint(gs, target) == ml.MAV_MISSION_ACCEPTED
+        reach(gs, target)
+
+        # DO_CHANGE_SPEED then a goto: the leg is flown at the new speed
+        assert gs.command(ml.MAV_CMD_DO_CHANGE_SPEED, 1, 0.5, -1, 0) == ml.MAV_RESULT_ACCEPTED
+        speeds: list[float] = []
+        target = (1.5, 2.0, -3.0)
+        goto_global_int(gs, target)
+
+        def sample() -> None:
+            v = gs.latest["LOCAL_POSITION_NED"]
+            if -0.25 < v.x < 0.75:  # the middle of the leg from x = -1 to 1.5: cruising
+                speeds.append(math.hypot(v.vx, v.vy))
+
+        gs.wait_until(lambda: math.dist(gs.position(), target) < 0.05, 30.0, "the slow leg", sample)
+        cruise = sum(speeds) / len(speeds)
+        assert 0.45 < cruise < 0.55 and max(speeds) < 0.6, (cruise, max(speeds))
+
+        # CONDITION_YAW: 90 deg absolute, clockwise
+        assert gs.command(ml.MAV_CMD_CONDITION_YAW, 90.0, 30.0, 1, 0) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: abs(gs.attitude()[2] - math.pi / 2) < 0.02, 20.0, "yaw 90 deg")
+        assert math.dist(gs.position(), target) < 0.05  # turned in place
+
+        # refusals: terrain frame, NaN latitude (both counted, with a reason)
+        gs.statustexts.clear()
+        rejected = gs.latest["SYS_STATUS"].errors_count1
+        goto_global_int(gs, (0.0, 0.0, -3.0), frame=ml.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
+        gs.wait_sim_time(1.2)
+        gs.conn.mav.set_position_target_global_int_send(gs.time_boot_ms, 1, 1, 6, POS_ONLY, 2**31 - 1, 0, math.nan,
+                                                        0, 0, 0, 0, 0, 0, 0, 0)
+        gs.wait_sim_time(1.2)
+        assert gs.latest["SYS_STATUS"].errors_count1 >= rejected + 2
+        assert any("terrain" in s for s in gs.statustexts)
+        assert math.dist(gs.position(), target) < 0.05
+
+        # BRAKE (17) holds; RTL (6, from a client speaking ArduPilot) goes home and lands
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 17, 0) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: mode_name(gs) == "LOITER", 3.0, "BRAKE (a hold, shown as LOITER)")
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: mode_name(gs) == "RTL", 3.0, "RTL")
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 60.0, "RTL's landing")
+        assert math.hypot(*gs.position()[:2]) < 0.4
+        assert sil.alive()
