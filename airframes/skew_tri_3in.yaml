@@ -102,6 +102,10 @@ simulation:
     mag_std_gauss: 0.001
     baro_std_m: 0.02
     gps_std_m: 0.01
+  # realistic sensors (simulator/sensors.py: datasheet defaults of an ICM-42688-P IMU, LIS3MDL
+  # compass, MS5611 barometer, u-blox M8N GPS at 10 Hz with 120 ms latency); they replace
+  # sensor_noise. The `ekf` estimator (EST_TYPE 2) flies on them; ground_truth ignores them.
+  sensors: {}
   disturbance:
     profile: none
     windows_s: []

@@ -74,6 +74,9 @@ autopilot:
     name: ground_truth
     position_noise_m: 0.0
     attitude_noise_rad: 0.0
+    # ekf (EST_TYPE 2): the output velocity stays the filter's; the H-infinity loop tracks the
+    # estimate better so (autopilot/estimation/ekf_tuning.py)
+    output_velocity_consistent: 0
   controller:
     name: feedback_linearization_hinf
     # Input-output feedback linearization (eqs. 30-35) leaves six double integrators G = I6/s^2;
@@ -136,6 +139,10 @@ simulation:
     mag_std_gauss: 0.001
     baro_std_m: 0.02
     gps_std_m: 0.01
+  # realistic sensors (simulator/sensors.py: datasheet defaults of an ICM-42688-P IMU, LIS3MDL
+  # compass, MS5611 barometer, u-blox M8N GPS at 10 Hz with 120 ms latency); they replace
+  # sensor_noise. The `ekf` estimator (EST_TYPE 2) flies on them; ground_truth ignores them.
+  sensors: {}
   disturbance:
     profile: paper000_eq40
     windows_s: []

@@ -57,8 +57,8 @@ class Autopilot:
         self.reproducible = False  # tri-autopilot --reproducible: no wall-clock value reaches the outputs
         self.loop_rate_hz = cfg.loop_rate_hz
         self.dt = 1.0 / cfg.loop_rate_hz
-        self.estimator = ESTIMATORS.create(cfg.estimator["name"], airframe, cfg.estimator, seed=seed,
-                                           home_lat_lon=home[:2])
+        self._seed = seed
+        self.estimator = self.make_estimator(cfg.estimator["name"])
         self.controller = CONTROLLERS.create(controller_name or cfg.controller["name"], airframe, cfg.controller)
         obs_cfg = dict(cfg.observer)
         if observer_enabled is not None:
@@ -73,6 +73,8 @@ class Autopilot:
         self.commander = Commander(self.navigator, cfg.guidance, cfg.failsafe,
                                    airframe.vehicle.gear_height_m, self._notify, airframe.capabilities)
         self.commander.health = self.health  # its verdict (uncontrollable, reason) drives the failsafes
+        self.commander.estimator = self.estimator  # arming checks, GPS and position-loss failsafes
+        self.last_truth: Any = None  # the simulator's TRI_LOCAL_TRUTH, relayed to ground stations
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
         self.telemetry = TelemetryScheduler()
@@ -111,6 +113,10 @@ class Autopilot:
     def estimator_valid(self) -> bool:
         return bool(self.estimator.valid)
 
+    @property
+    def estimator_healthy(self) -> bool:
+        return bool(getattr(self.estimator, "healthy", self.estimator.valid))
+
     def landed_state(self) -> int:
         st = self.commander.status
         if not st.flying:
@@ -120,6 +126,17 @@ class Autopilot:
         if st.mode == FlightMode.AUTO_LAND or self.commander.landing:
             return ml.MAV_LANDED_STATE_LANDING
         return ml.MAV_LANDED_STATE_IN_AIR
+
+    def make_estimator(self, name: str) -> Any:
+        """A new estimator of that registered name (home with its altitude: the EKF's baro datum)."""
+        cfg = self.airframe.autopilot.estimator
+        return ESTIMATORS.create(name, self.airframe, cfg, seed=self._seed, home_lat_lon=self.home)
+
+    def select_estimator(self, name: str) -> None:
+        """EST_TYPE, disarmed: the new estimator starts from nothing (the EKF aligns again)."""
+        self.estimator = self.make_estimator(name)
+        self.commander.estimator = self.estimator
+        self.state = self.estimator.estimate(self.t)
 
     def _notify(self, severity: int, text: str) -> None:
         self.gcs.statustext(severity, text)
@@ -158,11 +175,15 @@ class Autopilot:
         """Feed one simulator message; True when it is the tick (HIL_SENSOR)."""
         kind = msg.get_type()
         if kind == "HIL_SENSOR":
+            self.estimator.on_hil_sensor(msg)  # the last of the batch: the IMU step of this tick
             return True
         if kind == "HIL_STATE_QUATERNION":
             self.estimator.on_hil_state_quaternion(msg)
         elif kind == "TRI_LOCAL_TRUTH":
             self.estimator.on_local_truth(msg)
+            self.last_truth = msg
+        elif kind == "HIL_GPS":
+            self.estimator.on_hil_gps(msg)
         elif kind == "TRI_ACTUATOR_STATE":
             self.actuator_feedback = msg
             self.estimator.on_actuator_state(msg)

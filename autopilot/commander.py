@@ -3,16 +3,18 @@
 Everything here runs on the autopilot clock (sim time in lockstep). Each request returns
 an honest (MAV_RESULT, reason) pair; the reason goes out as STATUSTEXT when refused.
 Offboard-stream loss is handled here; crash and flip detection, the uncontrollable vehicle
-and ground-station link loss are in autopilot/failsafes.py, run from update().
+and ground-station link loss are in autopilot/failsafes.py, the estimator's checks (arming,
+GPS and position loss) in autopilot/estimator_failsafe.py, both run from update().
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from airframes import Capabilities
+from autopilot.estimator_failsafe import EstimatorFailsafe
 from autopilot.failsafes import Failsafes, HealthView
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
@@ -74,6 +76,9 @@ class Commander:
         # the actuator-health monitor's verdict (None: no monitor); the Autopilot binds its HealthMonitor
         self.health: HealthView | None = None
         self.failsafes = Failsafes(self, failsafe)
+        # the state estimator (None: none yet); the Autopilot binds it, again after an EST_TYPE change
+        self.estimator: Any = None
+        self.estimator_failsafe = EstimatorFailsafe(self)
 
     # --- queries -----------------------------------------------------------------------
 
@@ -119,11 +124,14 @@ class Commander:
             return ACCEPTED, "already armed"
         if s is None:
             return TEMPORARILY_REJECTED, "arming refused: no state estimate yet"
-        if self.height(s) > LANDED_HEIGHT_M:
-            return DENIED, "arming refused: not on the ground"
+        if self.height(s) > LANDED_HEIGHT_M and not s.on_ground:  # the gear's contact switch outranks
+            return DENIED, "arming refused: not on the ground"    # a GPS height metres off at start-up
         why = self.failsafes.arming_refusal(s)
         if why:
             return DENIED, why
+        why = self.estimator_failsafe.arming_refusal()
+        if why:
+            return TEMPORARILY_REJECTED, why  # the estimator gets there by itself: try again
         self.status.armed = True
         self.status.flying = False
         self.nav.reset(s)
@@ -294,6 +302,7 @@ class Commander:
         if self.activity is not None:  # also disarmed: a mission notices its landing's end
             self.activity.update(t, state)
         self.failsafes.update(t, state)  # may change the mode, or disarm
+        self.estimator_failsafe.update(t, state)  # GPS or position estimate lost: hold, land
         if not st.armed:
             return
         if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided:

@@ -37,6 +37,10 @@ class Registry(Generic[T]):
     def names(self) -> list[str]:
         return sorted(self._factories)
 
+    def factory(self, name: str) -> Callable[..., T] | None:
+        """The class registered under name (None: none), to read its class attributes."""
+        return self._factories.get(name)
+
     def create(self, name: str, *args: Any, **kwargs: Any) -> T:
         factory = self._factories.get(name)
         if factory is None and ":" in name:

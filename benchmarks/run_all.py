@@ -1,10 +1,11 @@
 """make bench: every benchmark, numbers printed (never asserted)."""
 
-from benchmarks import bench_control, bench_lockstep, bench_transport
+from benchmarks import bench_control, bench_estimator, bench_lockstep, bench_transport
 
 
 def main() -> None:
     bench_control.main()
+    bench_estimator.main()  # EST_TYPE 2: what the EKF adds to the control step
     try:
         from benchmarks import bench_physics
     except ImportError:

@@ -183,8 +183,28 @@ class GroundStation:
             reason = self.statustexts[-1] if self.statustexts else ""
             raise GcsError(f"{what}: {RESULT_NAMES.get(result, result)} {reason}".strip())
 
-    def arm(self) -> None:
-        self.require(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arm")
+    @property
+    def ready_to_arm(self) -> bool:
+        """SYS_STATUS says the pre-arm checks pass (the estimator is healthy), as MAVSDK's is_armable."""
+        s = self.latest.get("SYS_STATUS")
+        return bool(s and s.onboard_control_sensors_health & ml.MAV_SYS_STATUS_PREARM_CHECK)
+
+    def arm(self, ready_timeout_s: float = 30.0) -> None:
+        """Wait (vehicle time) for the pre-arm checks to pass, as a pilot waits for QGC's "Ready To
+        Fly", then arm; a TEMPORARILY_REJECTED (the estimator still aligning: SYS_STATUS may be older
+        than an EST_TYPE change) is asked again every half second within the same wait. Past it the
+        refusal is raised with the vehicle's reason."""
+        start = self.t
+        with contextlib.suppress(GcsError):
+            self.wait_until(lambda: self.ready_to_arm, ready_timeout_s, "the pre-arm checks (SYS_STATUS)")
+        while True:
+            result = self.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            if result != ml.MAV_RESULT_TEMPORARILY_REJECTED or self.t - start > ready_timeout_s:
+                break
+            self.wait_sim_time(0.5)
+        if result != ml.MAV_RESULT_ACCEPTED:
+            reason = self.statustexts[-1] if self.statustexts else ""
+            raise GcsError(f"arm: {RESULT_NAMES.get(result, result)} {reason}".strip())
 
     def disarm(self) -> None:
         self.require(ml.MAV_CMD_COMPONENT_ARM_DISARM, 0, what="disarm")

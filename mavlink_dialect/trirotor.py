@@ -371,8 +371,14 @@ TRI_FAULT_SERVO_STUCK = 3
 enums["TRI_FAULT_TYPE"][3] = EnumEntry("TRI_FAULT_SERVO_STUCK", """Stick one servo: index = output channel (0-based), enable=1 = stuck at its current angle, enable=0 = released. value is ignored.""")
 TRI_FAULT_WIND = 4
 enums["TRI_FAULT_TYPE"][4] = EnumEntry("TRI_FAULT_WIND", """Constant wind: value = wind speed in m/s blowing from north (i.e. towards south), enable=1 on, enable=0 off. index is ignored.""")
-TRI_FAULT_TYPE_ENUM_END = 5
-enums["TRI_FAULT_TYPE"][5] = EnumEntry("TRI_FAULT_TYPE_ENUM_END", """""")
+TRI_FAULT_GPS_LOSS = 5
+enums["TRI_FAULT_TYPE"][5] = EnumEntry("TRI_FAULT_GPS_LOSS", """The GPS receiver loses its fix (HIL_GPS fix_type 0, no position) while enable=1; enable=0 gives it back. index and value are ignored.""")
+TRI_FAULT_MAG_DISTURBANCE = 6
+enums["TRI_FAULT_TYPE"][6] = EnumEntry("TRI_FAULT_MAG_DISTURBANCE", """A magnetic disturbance added to every magnetometer reading while enable=1: value = field strength in gauss, index = body FRD axis it points along (0 x, 1 y, 2 z). enable=0 removes it.""")
+TRI_FAULT_BARO_STEP = 7
+enums["TRI_FAULT_TYPE"][7] = EnumEntry("TRI_FAULT_BARO_STEP", """A step of value metres on the barometric altitude while enable=1 (a gust on the static port); enable=0 removes it. index is ignored.""")
+TRI_FAULT_TYPE_ENUM_END = 8
+enums["TRI_FAULT_TYPE"][8] = EnumEntry("TRI_FAULT_TYPE_ENUM_END", """""")
 
 # TRI_CONTROLLER_TYPE
 enums["TRI_CONTROLLER_TYPE"] = Enum()
@@ -6816,22 +6822,22 @@ class MAVLink_tri_local_truth_message(MAVLink_message):
 
     id = MAVLINK_MSG_ID_TRI_LOCAL_TRUTH
     msgname = "TRI_LOCAL_TRUTH"
-    fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground"]
-    ordered_fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground"]
-    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "float", "uint8_t"]
+    fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q"]
+    ordered_fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "float", "uint8_t", "float"]
     fielddisplays_by_name: Dict[str, str] = {}
     fieldenums_by_name: Dict[str, str] = {}
     fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"}
-    native_format = bytearray(b"<QffffffB")
-    orders = [0, 1, 2, 3, 4, 5, 6, 7]
-    lengths = [1, 1, 1, 1, 1, 1, 1, 1]
-    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0]
+    native_format = bytearray(b"<QffffffBf")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 4]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 4]
     crc_extra = 5
-    unpacker = struct.Struct("<QffffffB")
+    unpacker = struct.Struct("<QffffffB4f")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int):
+    def __init__(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0)):
         MAVLink_message.__init__(self, MAVLink_tri_local_truth_message.id, MAVLink_tri_local_truth_message.msgname)
         self._fieldnames = MAVLink_tri_local_truth_message.fieldnames
         self._instance_field = MAVLink_tri_local_truth_message.instance_field
@@ -6844,9 +6850,10 @@ class MAVLink_tri_local_truth_message(MAVLink_message):
         self.vy = vy
         self.vz = vz
         self.on_ground = on_ground
+        self.q = q
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.x, self.y, self.z, self.vx, self.vy, self.vz, self.on_ground), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.x, self.y, self.z, self.vx, self.vy, self.vz, self.on_ground, self.q[0], self.q[1], self.q[2], self.q[3]), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -18332,7 +18339,7 @@ class MAVLink(object):
         m._header = MAVLink_header(msgId, incompat_flags, compat_flags, mlen, seq, srcSystem, srcComponent)
         return m
 
-    def tri_local_truth_encode(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int) -> MAVLink_tri_local_truth_message:
+    def tri_local_truth_encode(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0)) -> MAVLink_tri_local_truth_message:
         """
         Simulator ground truth of the vehicle's local position and velocity
         (NED, relative to the simulation origin). Sent by the
@@ -18346,11 +18353,12 @@ class MAVLink(object):
         vy                        : True Y velocity (east), NED. [m/s] (type:float)
         vz                        : True Z velocity (down), NED. [m/s] (type:float)
         on_ground                 : 1 if the vehicle is in contact with the ground, 0 otherwise. (type:uint8_t)
+        q                         : True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth. (type:float)
 
         """
-        return MAVLink_tri_local_truth_message(time_usec, x, y, z, vx, vy, vz, on_ground)
+        return MAVLink_tri_local_truth_message(time_usec, x, y, z, vx, vy, vz, on_ground, q)
 
-    def tri_local_truth_send(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, force_mavlink1: bool = False) -> None:
+    def tri_local_truth_send(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0), force_mavlink1: bool = False) -> None:
         """
         Simulator ground truth of the vehicle's local position and velocity
         (NED, relative to the simulation origin). Sent by the
@@ -18364,9 +18372,10 @@ class MAVLink(object):
         vy                        : True Y velocity (east), NED. [m/s] (type:float)
         vz                        : True Z velocity (down), NED. [m/s] (type:float)
         on_ground                 : 1 if the vehicle is in contact with the ground, 0 otherwise. (type:uint8_t)
+        q                         : True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth. (type:float)
 
         """
-        self.send(self.tri_local_truth_encode(time_usec, x, y, z, vx, vy, vz, on_ground), force_mavlink1=force_mavlink1)
+        self.send(self.tri_local_truth_encode(time_usec, x, y, z, vx, vy, vz, on_ground, q), force_mavlink1=force_mavlink1)
 
     def tri_actuator_state_encode(self, time_usec: int, rotor_speed_cmd: Sequence[float], rotor_speed: Sequence[float], thrust_cmd: Sequence[float], thrust: Sequence[float], tilt_a_cmd: Sequence[float], tilt_a: Sequence[float], tilt_b_cmd: Sequence[float], tilt_b: Sequence[float], motor_torque_cmd: Sequence[float]) -> MAVLink_tri_actuator_state_message:
         """

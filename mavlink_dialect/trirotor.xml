@@ -37,6 +37,15 @@
       <entry value="4" name="TRI_FAULT_WIND">
         <description>Constant wind: value = wind speed in m/s blowing from north (i.e. towards south), enable=1 on, enable=0 off. index is ignored.</description>
       </entry>
+      <entry value="5" name="TRI_FAULT_GPS_LOSS">
+        <description>The GPS receiver loses its fix (HIL_GPS fix_type 0, no position) while enable=1; enable=0 gives it back. index and value are ignored.</description>
+      </entry>
+      <entry value="6" name="TRI_FAULT_MAG_DISTURBANCE">
+        <description>A magnetic disturbance added to every magnetometer reading while enable=1: value = field strength in gauss, index = body FRD axis it points along (0 x, 1 y, 2 z). enable=0 removes it.</description>
+      </entry>
+      <entry value="7" name="TRI_FAULT_BARO_STEP">
+        <description>A step of value metres on the barometric altitude while enable=1 (a gust on the static port); enable=0 removes it. index is ignored.</description>
+      </entry>
     </enum>
     <enum name="TRI_CONTROLLER_TYPE">
       <description>Flight controller law running in the autopilot.</description>
@@ -78,6 +87,8 @@
       <field type="float" name="vy" units="m/s">True Y velocity (east), NED.</field>
       <field type="float" name="vz" units="m/s">True Z velocity (down), NED.</field>
       <field type="uint8_t" name="on_ground">1 if the vehicle is in contact with the ground, 0 otherwise.</field>
+      <extensions/>
+      <field type="float[4]" name="q">True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth.</field>
     </message>
     <message id="23001" name="TRI_ACTUATOR_STATE">
       <description>Per-arm actuator state, commanded versus measured. Index i of every array is arm/rotor i. Entries for joints the airframe does not have are NaN.</description>

@@ -39,6 +39,19 @@ def apply_fault(vehicle: Vehicle, fault: int, index: int, value: float, enable: 
             return f"wind: value {value} is not finite"
         # "from north": the air moves towards the south, -x in NED
         vehicle.wind.set_wind((-value, 0.0, 0.0) if enable else (0.0, 0.0, 0.0))
+    elif fault == mavlink.TRI_FAULT_GPS_LOSS:
+        vehicle.sensors.set_gps_available(not enable)
+    elif fault == mavlink.TRI_FAULT_MAG_DISTURBANCE:
+        if enable and not (math.isfinite(value) and 0 <= index <= 2):
+            return f"mag disturbance: value {value} must be finite and index {index} an axis 0..2"
+        field = [0.0, 0.0, 0.0]
+        if enable:
+            field[index] = value
+        vehicle.sensors.set_mag_disturbance((field[0], field[1], field[2]))
+    elif fault == mavlink.TRI_FAULT_BARO_STEP:
+        if enable and not math.isfinite(value):
+            return f"baro step: value {value} is not finite"
+        vehicle.sensors.set_baro_offset(value if enable else 0.0)
     else:
         return f"unknown fault type {fault}"
     return None

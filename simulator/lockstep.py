@@ -168,11 +168,13 @@ class SimLoop:
             pack(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned)),
             pack(messages.actuator_state(t, r)),
         ]
+        imu, fix = v.sensors.sample(t, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         if (t // self.period_us) % messages.SLOW_DIVIDER == 0:
             rtf = self._real_time_factor()
             frames.append(pack(messages.sim_status(t, v.faults_active, r.disturbance_active, r.disturbance, rtf)))
-            frames.append(pack(messages.hil_gps(t, v.sensors.gps(r.p_ned, r.v_ned))))
-        tick = pack(messages.hil_sensor(t, v.sensors.imu_baro_mag(r.q, r.omega_frd, r.specific_force_frd, r.p_ned)))
+        if fix is not None:  # at the model's GPS rate (with simulation.sensors), else every SLOW_DIVIDER-th
+            frames.append(pack(messages.hil_gps(t, fix)))
+        tick = pack(messages.hil_sensor(t, imu))
         frames.append(tick)
         return frames, tick
 

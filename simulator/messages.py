@@ -35,6 +35,9 @@ FAULT_BITS = {
     "motor_efficiency": 1 << mavlink.TRI_FAULT_MOTOR_EFFICIENCY,
     "servo_stuck": 1 << mavlink.TRI_FAULT_SERVO_STUCK,
     "wind": 1 << mavlink.TRI_FAULT_WIND,
+    "gps_loss": 1 << mavlink.TRI_FAULT_GPS_LOSS,
+    "mag_disturbance": 1 << mavlink.TRI_FAULT_MAG_DISTURBANCE,
+    "baro_step": 1 << mavlink.TRI_FAULT_BARO_STEP,
 }
 
 
@@ -63,8 +66,9 @@ def _i32(x: float) -> int:
 
 
 def local_truth(t_us: int, r: VehicleRecord) -> Any:
-    """TRI_LOCAL_TRUTH: NED position (m) and velocity (m/s) from the origin, on_ground 0/1."""
-    return mavlink.MAVLink_tri_local_truth_message(t_us, *r.p_ned, *r.v_ned, int(r.on_ground))
+    """TRI_LOCAL_TRUTH: NED position (m) and velocity (m/s) from the origin, on_ground 0/1, the
+    attitude quaternion (w, x, y, z)."""
+    return mavlink.MAVLink_tri_local_truth_message(t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q))
 
 
 def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Any:
@@ -122,25 +126,25 @@ def sim_status(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: 
 
 
 def hil_gps(t_us: int, fix: GpsFix) -> Any:
-    """HIL_GPS: 3D fix, degE7, alt mm AMSL, eph/epv 100 (HDOP 1.0), velocities cm/s, cog cdeg,
-    10 satellites, yaw 0 (no heading)."""
+    """HIL_GPS: the fix's own fix type, eph/epv (cm) and satellites; degE7, alt mm AMSL, velocities
+    cm/s, cog cdeg, yaw 0 (no heading). Without a fix (NaN position) the integers are 0."""
     vn, ve, vd = fix.v_ned
     ground = math.hypot(vn, ve)
     cog = round(math.degrees(math.atan2(ve, vn)) * 100.0) % 36000 if ground > 0.1 else 65535  # NaN: not > 0.1
     return mavlink.MAVLink_hil_gps_message(
         t_us,
-        mavlink.GPS_FIX_TYPE_3D_FIX,
+        fix.fix_type,
         _i32(fix.lat_deg * 1e7),
         _i32(fix.lon_deg * 1e7),
         _i32(fix.alt_m * 1000.0),
-        100,
-        100,
+        fix.eph_cm,
+        fix.epv_cm,
         _u16(ground * 100.0),
         _i16(vn * 100.0),
         _i16(ve * 100.0),
         _i16(vd * 100.0),
         cog,
-        10,
+        fix.satellites,
         0,
         0,
     )

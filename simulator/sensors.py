@@ -251,6 +251,12 @@ class Sensors:
     def gps_available(self) -> bool:
         return self._gps_available
 
+    @property
+    def faults_active(self) -> dict[str, bool]:
+        """The sensor faults in force, by TRI_SIM_STATUS.faults_active name (simulator.messages)."""
+        return {"gps_loss": not self._gps_available, "mag_disturbance": self._mag_disturbance is not None,
+                "baro_step": self._baro_step_m != 0.0}
+
     # --- one control period -------------------------------------------------------------------
 
     def sample(self, t_us: int, q: Quat, omega_frd: Vec3, specific_force_frd: Vec3, p_ned: Vec3,

@@ -89,6 +89,7 @@ class TorqueVehicle(Vehicle):
             self.torque_motors.set_efficiency(i, 1.0)
         self.wind.set_wind((0.0, 0.0, 0.0))
         self.disturbance.switched_on = False
+        self.sensors.clear_faults()
 
     # --- dynamics --------------------------------------------------------------------------
 
@@ -161,6 +162,7 @@ class TorqueVehicle(Vehicle):
             "motor_efficiency": any(e != 1.0 for e in self.torque_motors.efficiency),
             "servo_stuck": False,
             "wind": any(c != 0.0 for c in self.wind.wind_ned),
+            **self.sensors.faults_active,
         }
 
 

@@ -85,7 +85,7 @@ class Vehicle:
         )
         self.wind = Wind(linear_drag_n_per_m_s)
         self.ground = GroundContact(v.gear_height_m, v.gravity_mps2, v.mass_kg)
-        self.sensors = Sensors(sim.sensor_noise, seed)
+        self.sensors = Sensors.for_airframe(airframe, seed)
 
         self.time_s = 0.0
         self.armed = False
@@ -189,6 +189,7 @@ class Vehicle:
             self.servos.stuck[slot] = False
         self.wind.set_wind((0.0, 0.0, 0.0))
         self.disturbance.switched_on = False
+        self.sensors.clear_faults()
 
     # --- dynamics --------------------------------------------------------------------------
 
@@ -311,4 +312,5 @@ class Vehicle:
             "motor_efficiency": any(e != 1.0 for e in self.motors.efficiency),
             "servo_stuck": any(self.servos.stuck),
             "wind": any(c != 0.0 for c in self.wind.wind_ned),
+            **self.sensors.faults_active,
         }

@@ -155,8 +155,9 @@ def test_every_field_documented(dialect_xml):
 
 
 def test_enum_values():
-    faults = ["CLEAR_ALL", "DISTURBANCE_PROFILE", "MOTOR_EFFICIENCY", "SERVO_STUCK", "WIND"]
-    assert [getattr(mavlink, "TRI_FAULT_" + n) for n in faults] == [0, 1, 2, 3, 4]
+    faults = ["CLEAR_ALL", "DISTURBANCE_PROFILE", "MOTOR_EFFICIENCY", "SERVO_STUCK", "WIND", "GPS_LOSS",
+              "MAG_DISTURBANCE", "BARO_STEP"]
+    assert [getattr(mavlink, "TRI_FAULT_" + n) for n in faults] == [0, 1, 2, 3, 4, 5, 6, 7]
     controllers = ["FEEDBACK_LINEARIZATION", "PID", "HINF_LOOP_SHAPING", "OUTPUT_ZEROING"]
     assert [getattr(mavlink, "TRI_CONTROLLER_" + n) for n in controllers] == [1, 2, 3, 4]
 
@@ -185,7 +186,7 @@ def test_regeneration_is_byte_identical(tmp_path):
 
 SAMPLES = {
     "TRI_LOCAL_TRUTH": dict(time_usec=1_234_567_890_123, x=1.5, y=-2.25, z=-10.125,
-                            vx=0.1, vy=-0.2, vz=0.3, on_ground=1),
+                            vx=0.1, vy=-0.2, vz=0.3, on_ground=1, q=[0.5, -0.5, 0.5, 0.5]),
     "TRI_ACTUATOR_STATE": dict(
         time_usec=2**40 + 7,
         rotor_speed_cmd=[700.0, 710.5, 720.25], rotor_speed=[699.9, 710.0, 721.0],

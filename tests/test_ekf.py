@@ -163,7 +163,7 @@ def fly(seconds: float, seed: int = 1, events: Sequence[tuple[float, Callable[[S
             batch.append(link(hil_gps(t_us, fix)))
         batch.append(link(messages.hil_sensor(t_us, imu)))
         feed(ekf, batch)
-        est = ekf.estimate(t)
+        est = ekf.filter_estimate(t)  # the state its covariance describes (estimate() adds the output lag)
         truth = VehicleState(t, r.p_ned, r.v_ned, r.q, quat_to_euler(r.q), r.omega_frd, r.on_ground, r.rotor_speed)
         if not armed and t >= plan[0][0]:
             armed = True
@@ -450,7 +450,8 @@ def test_rotor_speeds_and_registry() -> None:
 
 def test_white_noise_airframes_get_a_matching_tuning() -> None:
     """Without simulation.sensors the defaults follow sensor_noise: no GPS delay, densities at 250 Hz."""
-    af = load_airframe("tilt_tri_2dof")
+    packaged = load_airframe("tilt_tri_2dof")
+    af = dataclasses.replace(packaged, simulation=dataclasses.replace(packaged.simulation, sensors=None))
     tn = EkfEstimator(af, {"name": "ekf"}).tuning
     assert tn.gps_delay_s == 0.0
     assert tn.gyro_noise_rad_s_rthz == pytest.approx(af.simulation.sensor_noise["gyro_std_rad_s"] / math.sqrt(250))

@@ -45,6 +45,7 @@ class Rig:
     def __init__(self, airframe: str = "tilt_tri_2dof") -> None:
         self.ap = Autopilot(load_airframe(airframe), GcsLink([]))
         self.c: Commander = self.ap.commander
+        self.c.estimator = None  # the states below are made here, not estimated: no estimator checks
         self.texts: list[tuple[int, str]] = []
         self.c.notify = lambda sev, text: self.texts.append((sev, text))
         self.t = 0.0

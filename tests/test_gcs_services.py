@@ -44,7 +44,14 @@ class Bench:
 
     def __init__(self, params_file=None) -> None:
         self.t = MemoryTransport()
-        self.ap = Autopilot(load_airframe("tilt_tri_2dof"), GcsLink([self.t]), params_file=params_file)
+        af = load_airframe("tilt_tri_2dof")
+        self.ap = Autopilot(af, GcsLink([self.t]), params_file=params_file)
+        # the truth of a vehicle at rest on its gear, once, as a simulator would send it: a state
+        # estimate exists (arming needs one)
+        self.ap.on_sim_message(ml.MAVLink_tri_local_truth_message(0, 0.0, 0.0, -af.vehicle.gear_height_m,
+                                                                  0.0, 0.0, 0.0, 1, [1.0, 0.0, 0.0, 0.0]))
+        self.ap.on_sim_message(ml.MAVLink_hil_state_quaternion_message(0, [1.0, 0.0, 0.0, 0.0], 0, 0, 0, 0, 0, 0,
+                                                                       0, 0, 0, 0, 0, 0, 0, -1000))
         self.gcs = new_mav(255, 190)
         self.rx = new_mav(255, 190)
         self.time_us = 0

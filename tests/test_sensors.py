@@ -26,7 +26,9 @@ from simulator.sensors import (
     ned_to_geodetic,
 )
 
-AF = load_airframe("tilt_tri_2dof")
+_PACKAGED = load_airframe("tilt_tri_2dof")
+# the white-noise model (no simulation.sensors), which the packaged airframes no longer use
+AF = dataclasses.replace(_PACKAGED, simulation=dataclasses.replace(_PACKAGED.simulation, sensors=None))
 G = AF.vehicle.gravity_mps2
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 REST = ((0.0, 0.0, 0.0), (0.0, 0.0, -G))

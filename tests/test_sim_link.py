@@ -124,7 +124,9 @@ def test_lockstep_timestamps_order_and_contents() -> None:
             assert by["HIL_STATE_QUATERNION"].zacc == pytest.approx(-1000, abs=2)
             if k % 25 == 0:
                 assert by["HIL_GPS"].fix_type == 3
-                assert abs(by["HIL_GPS"].lat - 473977420) < 10
+                # the airframe's u-blox model: 0.5 m (1 sigma) of noise, 1e-7 deg of latitude is 1.1 cm;
+                # eph says so (cm)
+                assert abs(by["HIL_GPS"].lat - 473977420) < 250 and by["HIL_GPS"].eph == 50
             ap.answer(t)  # armed, zero thrust: stays on the ground
         assert stamps == [k * PERIOD_US for k in range(500)]
         ap.close()

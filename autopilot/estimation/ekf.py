@@ -130,6 +130,8 @@ UNKNOWN = 65535  # HIL_GPS eph / epv
 
 @ESTIMATORS.register("ekf")
 class EkfEstimator:
+    type_id = 2  # EST_TYPE (PX4's SYS_MC_EST_GROUP numbers EKF2 2)
+
     def __init__(self, airframe: Airframe, config: dict[str, Any], seed: int = 0,
                  home_lat_lon: tuple[float, ...] = (47.397742, 8.545594), home_alt_m: float = 0.0) -> None:
         """``home_lat_lon`` (deg) may carry the home altitude (m AMSL) as a third element."""
@@ -170,6 +172,9 @@ class EkfEstimator:
         self._last_fix_us: int | None = None  # the last usable fix received
         self._coarse_pv: tuple[Vec3, Vec3] = (self._p_start, (0.0, 0.0, 0.0))  # before alignment: last fix
         self.bad_messages = 0
+        self._out_offset = [0.0] * 6  # output minus filter, velocity then position (decays by output_tau_s)
+        self._out_seen = [0.0] * 6  # the filter's accumulated corrections when the output last looked
+        self._out_t: float | None = None
 
     # --- messages ---------------------------------------------------------------------------
 
@@ -282,6 +287,34 @@ class EkfEstimator:
     # --- output -----------------------------------------------------------------------------
 
     def estimate(self, t: float) -> VehicleState:
+        """What the controllers fly on: the filter's state with its velocity and position corrections
+        passed through the output lag (``output_tau_s``), so a 10 Hz GPS correction is no step in the
+        controllers' input (PX4's output predictor does the same for EKF2)."""
+        s = self.filter_estimate(t)
+        if not self._aligned or self.tuning.output_tau_s <= 0.0:
+            return s
+        kf, off, seen = self._kf, self._out_offset, self._out_seen
+        c = kf.corrections
+        if self._out_t is None:  # the first aligned look: the output starts on the filter
+            seen[:] = c[3:9]
+        dt = t - self._out_t if self._out_t is not None else 0.0
+        self._out_t = t
+        decay = math.exp(-dt / self.tuning.output_tau_s) if dt > 0.0 else 1.0
+        for i in range(6):  # velocity 3..5, position 6..8 of the error state
+            ci = c[3 + i]
+            off[i] = (off[i] + ci - seen[i]) * decay
+            seen[i] = ci
+        # the output position is p - off_p with off_p decaying: its derivative is v + off_p / tau, and
+        # that is the velocity reported with it. A controller whose position and velocity disagree
+        # (the position moved by GPS corrections the velocity never saw) settles off its target by
+        # Kd / Kp times the mean correction rate: 3 cm at a 0.5 m GPS, before this term
+        rate = 1.0 / self.tuning.output_tau_s if self.tuning.output_velocity_consistent else 0.0
+        vel = (kf.vn - off[0] + off[3] * rate, kf.ve - off[1] + off[4] * rate, kf.vd - off[2] + off[5] * rate)
+        pos = (kf.pn - off[3], kf.pe - off[4], kf.pd - off[5])
+        return s._replace(pos_ned=pos, vel_ned=vel)
+
+    def filter_estimate(self, t: float) -> VehicleState:
+        """The filter's own state, the one its covariance describes (ODOMETRY, consistency tests)."""
         kf = self._kf
         if not self._aligned:  # the readings so far: a start in the air is not flown blind
             q = self._coarse_attitude()
@@ -518,6 +551,22 @@ class EkfEstimator:
         P = self._kf.P
         return (math.sqrt(float(P[6, 6] + P[7, 7])) < tn.max_pos_sd_m
                 and math.sqrt(float(P[3, 3] + P[4, 4])) < tn.max_vel_sd_mps)
+
+    @property
+    def unhealthy_reason(self) -> str:
+        """Why ``healthy`` is False, as PX4's preflight check words it ("" when healthy)."""
+        if self.healthy:
+            return ""
+        fu, tn = self._fusion, self.tuning
+        if not self._aligned:
+            return "estimator aligning (keep the vehicle still)"
+        if fu.first_gps_aided_us is None or self.gps_lost_s > 0.0 or self.const_pos_mode:
+            return "no usable GPS fix"
+        if self._age_s(fu.first_gps_aided_us) < tn.settle_s:
+            return "estimator settling on GPS"
+        if self.gps_glitch or any(self._in_fault(s) for s in AIDING):
+            return "estimator rejecting a sensor (GPS, baro or compass inconsistent)"
+        return "estimator accuracy too low"
 
     @property
     def test_ratios(self) -> TestRatios:

@@ -27,6 +27,7 @@ from autopilot.estimation.ekf_tuning import EkfTuning
 from autopilot.mathutil import wrap_pi
 
 HISTORY = 64  # periods of nominal p, v kept for delayed GPS (256 ms at 250 Hz)
+MAG_RESET_FLOOR_RAD = 0.02  # yaw 1 sigma after a heading reset, at least
 # job kinds: indices into Fusion._handlers
 JOB_GPS_POS, JOB_GPS_VEL, JOB_BARO, JOB_MAG, JOB_ZUPT, JOB_CONST_POS, JOB_GPS_RESET = range(7)
 
@@ -57,6 +58,7 @@ class Fusion:
         self.innov_var = [0.0] * 8
         self.reset_counter = 0  # position/velocity resets to GPS (ODOMETRY.reset_counter)
         self.baro_resets = 0
+        self.mag_resets = 0
         self.first_gps_aided_us: int | None = None
         self.gps_glitch = False
         self.mag_disturbed_us: int | None = None
@@ -225,6 +227,23 @@ class Fusion:
             dx[:] = 0.0
             kf.update(ph, s, y, dx)
             kf.inject(dx)
+        elif self.on_ground and not disturbed and self.gates.rejecting_for_us(MAG, self.t_us) > tn.mag_reset_s * 1e6:
+            # on the ground, an undisturbed field the gate keeps refusing: the heading drifted in the
+            # air (GPS lost, dead reckoning), not the compass. In the air the two cannot be told apart
+            # (a small disturbance keeps the field's strength), so only a landed vehicle resets its
+            # heading to the compass (EKF2 realigns its yaw on the ground likewise): a
+            # rotation about down by the innovation, the yaw variance that of the measurement (with a
+            # floor for the tilt's share in a tilt-compensated heading).
+            dx = self._dx
+            dx[:] = 0.0
+            dx[2] = y
+            kf.inject(dx)
+            P = kf.P
+            P[2, :] = 0.0
+            P[:, 2] = 0.0
+            P[2, 2] = tn.mag_noise_gauss**2 / (h2 * n) + MAG_RESET_FLOOR_RAD**2
+            self.mag_resets += 1
+            self.gates.rejecting_since_us[MAG] = None
 
     def _zupt(self) -> None:
         kf = self.kf

@@ -78,6 +78,7 @@ class EkfTuning:
     gps_timeout_s: float = 0.5  # no usable fix this long: GPS lost
     noaid_timeout_s: float = 5.0  # inertial dead reckoning this long: horizontal position invalid (EKF2_NOAID_TOUT)
     gps_reset_s: float = 2.0  # GPS rejected this long (while it was aiding): reset to it
+    mag_reset_s: float = 3.0  # undisturbed compass rejected this long: reset the heading to it
     baro_reset_s: float = 5.0  # baro rejected this long: re-estimate its offset from the height estimate
     const_pos_noise_m: float = 0.5  # constant-position fusion before the first GPS fix
     fake_pos_noise_m: float = 10.0  # after noaid_timeout_s (EKF2_NOAID_NOISE): keeps P bounded
@@ -88,6 +89,14 @@ class EkfTuning:
     max_yaw_sd_rad: float = 0.1
     max_pos_sd_m: float = 2.0
     max_vel_sd_mps: float = 0.5
+    # output: corrections reach the controllers through a first-order lag of this time constant
+    # (PX4's output predictor, EKF2_TAU_POS / EKF2_TAU_VEL 0.25 s); 0 passes them at once
+    output_tau_s: float = 0.25
+    # 1: the output velocity is the output position's derivative (it carries the decaying position
+    # correction, off_p / tau); 0: the filter's velocity. Paper 000's feedback linearization holds
+    # its target on the estimate to 1 cm with it (3 cm off without); paper 001's H-infinity loop
+    # tracks worse with it (8.5 against 3.7 cm RMS) and sets 0 in its airframe file
+    output_velocity_consistent: int = 1
     health_window_s: float = 1.0  # a source's fault (3 rejections in a row) stays reported this long
 
     @classmethod

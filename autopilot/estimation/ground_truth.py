@@ -23,8 +23,10 @@ EARTH_RADIUS_M = 6378137.0
 
 @ESTIMATORS.register("ground_truth")
 class GroundTruthEstimator:
+    type_id = 0  # EST_TYPE
+
     def __init__(self, airframe: Airframe, config: dict[str, Any], seed: int = 0,
-                 home_lat_lon: tuple[float, float] = (47.397742, 8.545594)) -> None:
+                 home_lat_lon: tuple[float, ...] = (47.397742, 8.545594)) -> None:
         self.pos_noise = float(config.get("position_noise_m", 0.0))
         self.att_noise = float(config.get("attitude_noise_rad", 0.0))
         self._rng = random.Random(seed + 7919)
@@ -47,7 +49,7 @@ class GroundTruthEstimator:
         self._quat = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
         self._omega = (float(msg.rollspeed), float(msg.pitchspeed), float(msg.yawspeed))
         if not self._have_local:
-            lat0, lon0 = self._home
+            lat0, lon0 = self._home[0], self._home[1]
             north = math.radians(msg.lat * 1e-7 - lat0) * EARTH_RADIUS_M
             east = math.radians(msg.lon * 1e-7 - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
             self._pos = (north, east, -msg.alt * 1e-3)
@@ -62,6 +64,20 @@ class GroundTruthEstimator:
         self._pos = (float(msg.x), float(msg.y), float(msg.z))
         self._vel = (float(msg.vx), float(msg.vy), float(msg.vz))
         self._on_ground = bool(msg.on_ground)
+
+    def on_hil_sensor(self, msg: Any) -> None:
+        """The sensors: not used (the truth is)."""
+
+    def on_hil_gps(self, msg: Any) -> None:
+        """The sensors: not used (the truth is)."""
+
+    @property
+    def healthy(self) -> bool:
+        return self.valid
+
+    @property
+    def unhealthy_reason(self) -> str:
+        return "" if self.valid else "no state from the simulator yet"
 
     def on_actuator_state(self, msg: Any) -> None:
         speeds = tuple(float(w) for w in msg.rotor_speed[: self._n_rotors])

@@ -81,7 +81,9 @@ def peer_variants(ap: Autopilot, name: str, msg: Any) -> dict[Any, Any]:
 
 @stream("SYS_STATUS", 1.0)
 def sys_status(ap: Autopilot) -> Any:
-    healthy = SENSORS_PRESENT if ap.estimator_valid else 0
+    # all healthy once the estimator is (PX4 reports its preflight checks so; MAVSDK's is_armable and
+    # QGC's "Ready To Fly" read PREARM_CHECK)
+    healthy = SENSORS_PRESENT if ap.estimator_healthy else 0
     # errors_comm: malformed frames; errors_count1: refused setpoints; errors_count2: frames dropped
     # by MAVLink 2 signing (unsigned or wrongly signed)
     return ml.MAVLink_sys_status_message(

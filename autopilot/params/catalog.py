@@ -13,7 +13,7 @@ from autopilot.params.spec import ParamSpec
 from autopilot.params.stages import STAGE_PARAMS, Target, spec
 from autopilot.params.store import ParamStore
 from autopilot.params.vehicle import failsafe_params, guidance_params, system_params
-from autopilot.registry import CONTROLLERS
+from autopilot.registry import CONTROLLERS, ESTIMATORS
 
 if TYPE_CHECKING:
     from autopilot.app import Autopilot
@@ -56,6 +56,29 @@ def _controller_params(ap: Autopilot, store: list[ParamStore]) -> list[ParamSpec
     return [choice, *gains]
 
 
+def _estimator_params(ap: Autopilot) -> list[ParamSpec]:
+    """EST_TYPE (the registered estimators with a type_id: 0 ground_truth, 2 ekf) and the file's
+    estimator's own parameters, bound to it only while it runs."""
+    by_type = {int(f.type_id): n for n in ESTIMATORS.names()
+               if (f := ESTIMATORS.factory(n)) is not None and hasattr(f, "type_id")}
+    file_cls = type(ap.estimator)
+
+    def choose(v: float) -> None:
+        name = by_type.get(int(v))
+        if name is None:
+            known = ", ".join(f"{k} {n}" for k, n in sorted(by_type.items()))
+            raise ValueError(f"no estimator of type {int(v)} (known: {known})")
+        if getattr(ap.estimator, "type_id", None) != int(v):
+            ap.select_estimator(name)
+
+    ids = sorted(by_type)
+    choice = spec("EST_TYPE", float(getattr(ap.estimator, "type_id", ids[0])), float(ids[0]), float(ids[-1]),
+                  "State estimator: " + ", ".join(f"{k} {n}" for k, n in sorted(by_type.items()))
+                  + " (a new one aligns again before arming is allowed)",
+                  choose, integer=True, disarmed_only=True, source="estimator.name")
+    return [choice, *_stage(ap, "estimator", lambda: ap.estimator if type(ap.estimator) is file_cls else None)]
+
+
 def _stage(ap: Autopilot, family: str, target: Target) -> list[ParamSpec]:
     section: dict[str, Any] = getattr(ap.airframe.autopilot, family)
     builder = STAGE_PARAMS.get((family, str(section["name"])))
@@ -69,7 +92,7 @@ def build_param_store(ap: Autopilot, overlay_path: Path | None) -> ParamStore:
         *_controller_params(ap, holder),
         *_stage(ap, "observer", lambda: ap.observer),
         *_stage(ap, "allocator", lambda: ap.allocator),
-        *_stage(ap, "estimator", lambda: ap.estimator),
+        *_estimator_params(ap),
         *guidance_params(ap),
         *failsafe_params(ap),
     ]

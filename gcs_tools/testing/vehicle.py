@@ -36,7 +36,9 @@ from mavlink_dialect import mavlink as ml
 
 Vec3 = tuple[float, float, float]
 FAULTS = {"disturbance": ml.TRI_FAULT_DISTURBANCE_PROFILE, "motor_efficiency": ml.TRI_FAULT_MOTOR_EFFICIENCY,
-          "servo_stuck": ml.TRI_FAULT_SERVO_STUCK, "wind": ml.TRI_FAULT_WIND, "clear": ml.TRI_FAULT_CLEAR_ALL}
+          "servo_stuck": ml.TRI_FAULT_SERVO_STUCK, "wind": ml.TRI_FAULT_WIND, "gps_loss": ml.TRI_FAULT_GPS_LOSS,
+          "mag_disturbance": ml.TRI_FAULT_MAG_DISTURBANCE, "baro_step": ml.TRI_FAULT_BARO_STEP,
+          "clear": ml.TRI_FAULT_CLEAR_ALL}
 MODE_NAMES = {(3, 0): "POSCTL", (3, 1): "ORBIT", (6, 0): "OFFBOARD", (4, 2): "AUTO.TAKEOFF", (4, 3): "AUTO.LOITER",
               (4, 4): "AUTO.MISSION", (4, 5): "AUTO.RTL", (4, 6): "AUTO.LAND"}
 
@@ -210,7 +212,8 @@ class Vehicle:
 
     def inject_fault(self, fault: str, index: int = 0, value: float = 0.0, enable: bool = True) -> None:
         """A simulator fault (TRI_SIM_FAULT): "motor_efficiency" (index rotor, value 0..1), "servo_stuck"
-        (index output channel), "wind" (value m/s from north), "disturbance", "clear"."""
+        (index output channel), "wind" (value m/s from north), "disturbance", "gps_loss", "mag_disturbance"
+        (value gauss along body axis index), "baro_step" (value m), "clear"."""
         if fault not in FAULTS:
             raise ValueError(f"fault {fault!r}: one of {', '.join(FAULTS)}")
         for _ in range(3):  # UDP: repeated; the fault is idempotent

@@ -1,0 +1,144 @@
+"""The ``ekf`` estimator in the loop (EST_TYPE 2), through real processes: the simulator's realistic
+sensors (HIL_SENSOR, HIL_GPS with its latency), the autopilot flying on the estimate, a ground
+station reading ESTIMATOR_STATUS, ODOMETRY and the relayed truth (TRI_LOCAL_TRUTH).
+
+Every airframe: arming is refused (TEMPORARILY_REJECTED, with the reason) while a freshly selected
+EKF aligns, accepted once it is healthy; the vehicle then flies on the estimate, whose error against
+the truth is reported and bounded. GPS loss (10 s): announced, a hold on dead reckoning, then the
+documented landing once the position estimate is invalid (autopilot/estimator_failsafe.py); no
+fly-away; the fix is taken back when it returns and the vehicle is ready to arm again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gcs_tools.testing import Vehicle
+from mavlink_dialect import mavlink as ml
+
+EKF = 2  # EST_TYPE
+SLICE_POS = (1.0, 1.0, -3.0)  # issue 12's SIL slice: this point at this attitude, on the estimate
+SLICE_ATT = (0.2, 0.1, 0.3)
+
+
+def _switch_to_ekf_and_try_to_arm(v: Vehicle) -> None:
+    v.wait(0.5)
+    assert v.param_set("EST_TYPE", EKF) == EKF
+    result = v.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert result == ml.MAV_RESULT_TEMPORARILY_REJECTED, result
+    assert not v.armed
+    assert any("arming refused: estimator" in s for s in v.gs.statustexts[-3:]), v.gs.statustexts[-3:]
+
+
+class Truth:
+    """Estimate (LOCAL_POSITION_NED) beside truth (TRI_LOCAL_TRUTH), sampled as they arrive."""
+
+    def __init__(self, v: Vehicle) -> None:
+        self.est: list[tuple[float, float, float]] = []
+        self.truth: list[tuple[float, float, float]] = []
+        self._last_truth: object = None
+        self.gs = v.gs
+
+    def sample(self) -> None:
+        tr = self.gs.latest.get("TRI_LOCAL_TRUTH")
+        p = self.gs.latest.get("LOCAL_POSITION_NED")
+        if tr is None or p is None or tr is self._last_truth:
+            return
+        self._last_truth = tr
+        self.truth.append((tr.x, tr.y, tr.z))
+        self.est.append((p.x, p.y, p.z))
+
+    def error(self) -> np.ndarray:
+        return np.linalg.norm(np.array(self.est) - np.array(self.truth), axis=1)
+
+
+@pytest.mark.every_airframe()
+def test_arming_waits_for_the_ekf_then_the_vehicle_flies_on_it(ground_station: Vehicle) -> None:
+    v = ground_station
+    _switch_to_ekf_and_try_to_arm(v)
+    v.takeoff(3.0)  # arm() waits for SYS_STATUS's pre-arm bit, as a MAVSDK script waits for is_armable
+    gs = v.gs
+    status, odo = gs.latest.get("ESTIMATOR_STATUS"), gs.latest.get("ODOMETRY")
+    assert status is not None and odo is not None
+    wanted = ml.ESTIMATOR_ATTITUDE | ml.ESTIMATOR_POS_HORIZ_ABS | ml.ESTIMATOR_POS_VERT_ABS
+    assert status.flags & wanted == wanted, status.flags
+    assert odo.quality == 100 and odo.frame_id == ml.MAV_FRAME_LOCAL_NED
+    truth = Truth(v)
+    if v.capabilities.independent_attitude:
+        v.goto(SLICE_POS, attitude=SLICE_ATT, tol_m=0.15, tol_rad=0.03)
+        worst = [0.0, 0.0]
+        stream = gs.offboard_stream(lambda t: (SLICE_POS, SLICE_ATT))
+        est_err: list[float] = []
+
+        def each() -> None:
+            stream()
+            truth.sample()
+            p, a = v.position(), v.attitude()
+            est_err.append(math.dist(p, SLICE_POS))
+            worst[1] = max(worst[1], max(abs(x - y) for x, y in zip(a, SLICE_ATT, strict=True)))
+
+        gs.wait_sim_time(10.0, each)
+        e = np.array(est_err)
+        print(f"\n{v.airframe}: slice on the estimate: RMS {np.sqrt((e**2).mean()) * 100:.1f} cm, "
+              f"max {e.max() * 100:.1f} cm, attitude max {worst[1]:.4f} rad")
+        # issue 12's bound for paper 000's vehicle; paper 001's H-infinity loop follows the GPS-driven
+        # wander of the estimate less tightly (about 4 cm RMS)
+        assert e.max() < (0.05 if v.airframe == "tilt_tri_2dof" else 0.15) and worst[1] < 0.02
+    else:  # paper 002's vehicle cannot hover: it circles on the estimate
+        gs.wait_sim_time(10.0, truth.sample)
+        assert v.mode == "ORBIT"
+    err = truth.error()
+    print(f"{v.airframe}: estimate vs truth over 10 s: RMS {np.sqrt((err**2).mean()) * 100:.1f} cm, "
+          f"max {err.max() * 100:.1f} cm ({len(err)} samples)")
+    assert len(err) > 50
+    assert np.sqrt((err**2).mean()) < 0.25 and err.max() < 0.6
+    v.land()
+    assert not v.armed
+
+
+@pytest.mark.every_airframe()
+def test_gps_loss_holds_lands_without_a_fly_away_and_recovers(ground_station: Vehicle) -> None:
+    v = ground_station
+    gs = v.gs
+    v.wait(0.5)
+    v.param_set("EST_TYPE", EKF)
+    v.takeoff(3.0)
+    v.wait(3.0)
+    truth = Truth(v)
+    gs.wait_sim_time(0.5, truth.sample)
+    start = np.array(truth.truth[-1])
+    seen = len(gs.statustexts)
+    v.inject_fault("gps_loss")
+    t_lost = v.t
+
+    def said(text: str) -> bool:
+        return any(text in s for s in gs.statustexts[seen:])
+
+    gs.wait_until(lambda: said("GPS lost: dead reckoning"), 3.0, "the GPS-loss announcement", truth.sample)
+    # after the take-off it already holds (AUTO.LOITER) or circles (ORBIT): that mode goes on
+    assert said(f"{v.mode} continues") and v.mode in ("AUTO.LOITER", "ORBIT"), (v.mode, gs.statustexts[seen:])
+    gs.wait_until(lambda: said("position estimate lost: landing"), 8.0, "the position-loss landing", truth.sample)
+    assert 4.0 < v.t - t_lost < 7.0  # the EKF's 5 s of dead reckoning (EKF2_NOAID_TOUT), after the 0.5 s timeout
+    gs.wait_until(lambda: v.t - t_lost >= 10.0, 12.0, "10 s of GPS loss", truth.sample)
+    v.inject_fault("gps_loss", enable=False)
+    gs.wait_until(lambda: said("GPS regained"), 3.0, "GPS to be regained", truth.sample)
+    gs.wait_until(lambda: not v.armed, 60.0, "the landing to end", truth.sample)
+    drift = np.linalg.norm((np.array(truth.truth) - start)[:, :2], axis=1)
+    print(f"\n{v.airframe}: GPS lost 10 s: largest horizontal excursion {drift.max():.2f} m (truth)")
+    assert drift.max() < (2.0 if v.capabilities.hover else 3.5)  # a circle of its own radius moves it too
+    # recovered: healthy (ready to arm) and back on the truth, within 30 s of the fix's return
+    t_back = v.t
+
+    def recovered() -> bool:
+        truth.sample()
+        return gs.ready_to_arm and truth.error()[-1] < 0.3
+
+    try:
+        gs.wait_until(recovered, 30.0, "the estimator to be healthy and on the truth again")
+    finally:
+        s = gs.latest["ESTIMATOR_STATUS"]
+        print(f"recovered {v.t - t_back:.1f} s after landing; flags {s.flags:#06x} ratios vel {s.vel_ratio:.2f} "
+              f"pos {s.pos_horiz_ratio:.2f} vert {s.pos_vert_ratio:.2f} mag {s.mag_ratio:.2f}; {gs.statustexts[seen:]}")
