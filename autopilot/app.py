@@ -48,7 +48,8 @@ class Autopilot:
 
     def __init__(self, airframe: Airframe, gcs: GcsLink, seed: int = 0,
                  home: tuple[float, float, float] = DEFAULT_HOME, observer_enabled: bool | None = None,
-                 controller_name: str | None = None, params_file: Path | None = None) -> None:
+                 controller_name: str | None = None, params_file: Path | None = None,
+                 estimator_name: str | None = None) -> None:
         cfg = airframe.autopilot
         self.airframe = airframe
         self.gcs = gcs
@@ -58,7 +59,7 @@ class Autopilot:
         self.loop_rate_hz = cfg.loop_rate_hz
         self.dt = 1.0 / cfg.loop_rate_hz
         self._seed = seed
-        self.estimator = self.make_estimator(cfg.estimator["name"])
+        self.estimator = self.make_estimator(estimator_name or cfg.estimator["name"])
         self.controller = CONTROLLERS.create(controller_name or cfg.controller["name"], airframe, cfg.controller)
         obs_cfg = dict(cfg.observer)
         if observer_enabled is not None:
@@ -101,7 +102,8 @@ class Autopilot:
         # except what a command-line flag decided
         self.params = ParamService(build_param_store(self, params_file))
         self.params.store.load_overlay(skip={n for n, flag in (("CTRL_TYPE", controller_name),
-                                                               ("NDOB_EN", observer_enabled)) if flag is not None})
+                                                               ("NDOB_EN", observer_enabled),
+                                                               ("EST_TYPE", estimator_name)) if flag is not None})
 
     # --- properties the telemetry reads ----------------------------------------------------
 

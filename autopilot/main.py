@@ -94,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "as AMSL or relative to home)")
     p.add_argument("--controller", default=None, help="controller by name instead of the airframe's "
                    "(feedback_linearization, pid)")
+    p.add_argument("--estimator", default=None, help="state estimator by name instead of the airframe's "
+                   "(ekf, ground_truth); a parameter overlay's EST_TYPE does not override it")
     p.add_argument("--params-file", default=os.environ.get("TRI_PARAMS_FILE"), metavar="PATH",
                    help="parameter overlay to load at start and write on PARAM_SET (default: $TRI_PARAMS_FILE, "
                         "else <airframe>.params.yaml beside the airframe file)")
@@ -331,7 +333,8 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
     try:
         params_file = Path(args.params_file) if args.params_file else default_overlay_path(airframe.source)
         ap = Autopilot(airframe, gcs, seed=args.seed, home=tuple(args.home), observer_enabled=ndob,
-                       controller_name=args.controller, params_file=params_file)
+                       controller_name=args.controller, params_file=params_file,
+                       estimator_name=args.estimator)
     except ValueError as e:  # an unknown stage name or a bad gain in the airframe file
         print(f"tri-autopilot: {e}", file=sys.stderr)
         gcs.close()

@@ -53,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
     p.add_argument("--loop-rate", type=float, default=None, help="control / lockstep rate for both processes (Hz)")
     p.add_argument("--controller", default=None, help="autopilot controller by name (default: the airframe's)")
+    p.add_argument("--estimator", default=None, help="autopilot state estimator by name: ekf, ground_truth "
+                   "(default: the airframe's)")
     p.add_argument("--params-file", default=None, metavar="PATH",
                    help="parameter overlay of the autopilot (see tri-autopilot --help)")
     p.add_argument("--signing-key-file", default=None, metavar="PATH", help="MAVLink 2 signing key of the "
@@ -138,6 +140,8 @@ def autopilot_command(args: argparse.Namespace, sim: str, sysid: int | None = No
         cmd += ["--loop-rate", str(args.loop_rate)]
     if args.controller:
         cmd += ["--controller", args.controller]
+    if args.estimator:
+        cmd += ["--estimator", args.estimator]
     if args.params_file:
         cmd += ["--params-file", args.params_file]
     if args.signing_key_file:

@@ -29,7 +29,9 @@ def free_udp_port() -> int:
 class SilSession:
     def __init__(self, speed: str = "1", seed: int = 0, airframe: str = "tilt_tri_2dof",
                  tlog: str | Path | None = None, extra_args: list[str] | None = None,
-                 log: IO[str] | None = None, signing_key_file: str | Path | None = None, sysid: int = 1) -> None:
+                 log: IO[str] | None = None, signing_key_file: str | Path | None = None, sysid: int = 1,
+                 estimator: str | None = None) -> None:
+        """estimator: the autopilot's by name (tri-sil --estimator), None: the airframe's."""
         self.gcs_port = free_udp_port()
         self.sysid = sysid
         self.cmd = [sys.executable, "-m", "autopilot.sil", "--airframe", airframe, "--speed", speed,
@@ -40,6 +42,8 @@ class SilSession:
         self.signing_key = None if signing_key_file is None else load_key(signing_key_file)
         if signing_key_file is not None:
             self.cmd += ["--signing-key-file", str(signing_key_file)]
+        if estimator is not None:
+            self.cmd += ["--estimator", estimator]
         self.cmd += extra_args or []
         self.log = log
         self.proc: subprocess.Popen[str] | None = None

@@ -26,10 +26,12 @@ from gcs_tools.tlog import read_tlog
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect import mavutil_connection
 
+ARM_S = 6.0
+
 
 def duration_s(airframe: str) -> float:
-    """Landing starts at 16 s; circle motion lands on a shrinking circle, which takes longer."""
-    return 24.0 if load_airframe(airframe).capabilities.hover else 36.0
+    """Landing starts at 21 s; circle motion lands on a shrinking circle, which takes longer."""
+    return 29.0 if load_airframe(airframe).capabilities.hover else 41.0
 
 
 def script(airframe: str) -> list[dict]:
@@ -38,20 +40,22 @@ def script(airframe: str) -> list[dict]:
     for k in range(int(duration_s(airframe))):  # a ground station's 1 Hz heartbeat
         items.append({"at": k + 0.25, "send": "HEARTBEAT",
                       "fields": {"type": "MAV_TYPE_GCS", "autopilot": "MAV_AUTOPILOT_INVALID"}})
-    items.append({"at": 1.0, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_COMPONENT_ARM_DISARM",
+    # armed once the EKF is healthy (aligned 1 s, then 3 s on GPS): an arm sent earlier is refused,
+    # and a script does not retry
+    items.append({"at": ARM_S, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_COMPONENT_ARM_DISARM",
                                                                "param1": 1}})
-    items.append({"at": 1.5, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_NAV_TAKEOFF", "param7": 2.5,
+    items.append({"at": ARM_S + 0.5, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_NAV_TAKEOFF", "param7": 2.5,
                                                                "param4": float("nan")}})
-    for k in range(60):  # 10 Hz from 8 s: the setpoint first, then OFFBOARD (PX4's rule)
-        items.append({"at": 8.0 + 0.1 * k, "send": "SET_POSITION_TARGET_LOCAL_NED",
+    for k in range(60):  # 10 Hz from 13 s: the setpoint first, then OFFBOARD (PX4's rule)
+        items.append({"at": 13.0 + 0.1 * k, "send": "SET_POSITION_TARGET_LOCAL_NED",
                       "fields": {"coordinate_frame": "MAV_FRAME_LOCAL_NED", "type_mask": 0x0DF8,
                                  "x": 1.0, "y": 0.5, "z": -2.5}})
         if caps.independent_attitude:
-            items.append({"at": 8.0 + 0.1 * k + 0.01, "send": "SET_ATTITUDE_TARGET",
+            items.append({"at": 13.0 + 0.1 * k + 0.01, "send": "SET_ATTITUDE_TARGET",
                           "fields": {"type_mask": 0x47, "q": [0.9950042, 0.0998334, 0.0, 0.0]}})  # 0.2 rad roll
-    items.append({"at": 8.5, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_DO_SET_MODE", "param1": 1,
+    items.append({"at": 13.5, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_DO_SET_MODE", "param1": 1,
                                                                "param2": 6, "param3": 0}})  # PX4 OFFBOARD
-    items.append({"at": 16.0, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_NAV_LAND",
+    items.append({"at": 21.0, "send": "COMMAND_LONG", "fields": {"command": "MAV_CMD_NAV_LAND",
                                                                 "param4": float("nan")}})
     return sorted(items, key=lambda i: i["at"])
 
@@ -86,10 +90,10 @@ def test_same_seed_same_script_same_tlog(tmp_path, airframe):
     assert frames(first, "HEARTBEAT")[-1].base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED == 0  # landed, disarmed
     caps = load_airframe(airframe).capabilities
     if caps.hover:  # the offboard target was flown to (the skew airframe refuses it and circles on)
-        at_target = [m for t, m in samples["LOCAL_POSITION_NED"] if 14.0 <= t <= 16.0]
+        at_target = [m for t, m in samples["LOCAL_POSITION_NED"] if 19.0 <= t <= 21.0]
         assert at_target and all(math.hypot(m.x - 1.0, m.y - 0.5) < 0.1 for m in at_target)
     if caps.independent_attitude:
-        rolled = [m.roll for t, m in samples["ATTITUDE"] if 14.0 <= t <= 16.0]
+        rolled = [m.roll for t, m in samples["ATTITUDE"] if 19.0 <= t <= 21.0]
         assert rolled and all(abs(r - 0.2) < 0.02 for r in rolled)
 
 

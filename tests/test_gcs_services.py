@@ -45,7 +45,8 @@ class Bench:
     def __init__(self, params_file=None) -> None:
         self.t = MemoryTransport()
         af = load_airframe("tilt_tri_2dof")
-        self.ap = Autopilot(af, GcsLink([self.t]), params_file=params_file)
+        # the ground-truth estimator: no sensor stream here for an EKF to align on
+        self.ap = Autopilot(af, GcsLink([self.t]), params_file=params_file, estimator_name="ground_truth")
         # the truth of a vehicle at rest on its gear, once, as a simulator would send it: a state
         # estimate exists (arming needs one)
         self.ap.on_sim_message(ml.MAVLink_tri_local_truth_message(0, 0.0, 0.0, -af.vehicle.gear_height_m,

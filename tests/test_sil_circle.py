@@ -21,6 +21,11 @@ from gcs_tools.mission_file import PlanItem
 from gcs_tools.sil_session import SilSession
 from mavlink_dialect import mavlink as ml
 
+# Paper 002's acceptance (|h| < 1 cm after 5 s) is a claim of its output zeroing with full-state
+# feedback: flown on the truth. On the EKF's 0.5 m GPS the same loop keeps |h| at about 5 cm RMS,
+# 10 cm at worst (tests/test_sil_estimator.py flies the circle on the EKF).
+TRUTH = "ground_truth"
+
 ORBIT = (3, 1)  # PX4 POSCTL / ORBIT in HEARTBEAT
 NAN = math.nan
 
@@ -56,7 +61,7 @@ class Samples:
 @pytest.mark.parametrize("airframe", CIRCLE_AIRFRAMES)
 def test_circle_motion_acceptance_refusals_orbit_changes_and_landing(airframe):
     af = load_airframe(airframe)
-    with SilSession(speed="max", seed=8, airframe=airframe) as (sil, gs):
+    with SilSession(speed="max", seed=8, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
         rec = Samples(gs)
@@ -123,7 +128,7 @@ def test_circle_motion_acceptance_refusals_orbit_changes_and_landing(airframe):
 
 @pytest.mark.parametrize("airframe", CIRCLE_AIRFRAMES)
 def test_circle_rtl_and_refusals_on_the_ground(airframe):
-    with SilSession(speed="max", seed=9, airframe=airframe) as (sil, gs):
+    with SilSession(speed="max", seed=9, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 3, 1) == ml.MAV_RESULT_DENIED  # ORBIT on the ground

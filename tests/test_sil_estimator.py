@@ -19,14 +19,15 @@ import pytest
 from gcs_tools.testing import Vehicle
 from mavlink_dialect import mavlink as ml
 
-EKF = 2  # EST_TYPE
+EKF, GROUND_TRUTH = 2, 0  # EST_TYPE
 SLICE_POS = (1.0, 1.0, -3.0)  # issue 12's SIL slice: this point at this attitude, on the estimate
 SLICE_ATT = (0.2, 0.1, 0.3)
 
 
 def _switch_to_ekf_and_try_to_arm(v: Vehicle) -> None:
     v.wait(0.5)
-    assert v.param_set("EST_TYPE", EKF) == EKF
+    assert v.param_set("EST_TYPE", GROUND_TRUTH) == GROUND_TRUTH  # from another estimator, whatever
+    assert v.param_set("EST_TYPE", EKF) == EKF  # the airframe's default: a fresh EKF, not aligned yet
     result = v.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert result == ml.MAV_RESULT_TEMPORARILY_REJECTED, result
     assert not v.armed
@@ -142,3 +143,68 @@ def test_gps_loss_holds_lands_without_a_fly_away_and_recovers(ground_station: Ve
         s = gs.latest["ESTIMATOR_STATUS"]
         print(f"recovered {v.t - t_back:.1f} s after landing; flags {s.flags:#06x} ratios vel {s.vel_ratio:.2f} "
               f"pos {s.pos_horiz_ratio:.2f} vert {s.pos_vert_ratio:.2f} mag {s.mag_ratio:.2f}; {gs.statustexts[seen:]}")
+
+
+CHI2_3_95 = (0.2158, 9.348)  # two-sided 95 % interval of a chi-square with 3 degrees of freedom
+
+
+def _upper(cov21: list[float], first: int) -> np.ndarray:
+    """The 3x3 block at (first, first) of a 6x6 matrix given as its row-major upper triangle."""
+    full = np.zeros((6, 6))
+    full[np.triu_indices(6)] = cov21
+    full = full + np.triu(full, 1).T
+    return full[first:first + 3, first:first + 3]
+
+
+@pytest.mark.every_airframe()
+def test_nees_of_a_60_s_sil_flight_from_odometry_and_the_relayed_truth(ground_station: Vehicle) -> None:
+    """The filter's consistency through the processes: ODOMETRY (the filter's state and covariances,
+    10 Hz) against TRI_LOCAL_TRUTH of the same tick. 600 strongly correlated samples: the fraction
+    inside the 95 % interval is reported and asserted at 70 % (tests/test_ekf.py holds 80 % offline)."""
+    from autopilot.mathutil import quat_to_euler, wrap_pi
+    from gcs_tools.flight import goto
+
+    v = ground_station
+    gs = v.gs
+    v.wait(0.5)
+    v.param_set("EST_TYPE", EKF)
+    v.takeoff(3.0)
+    pairs: dict[int, tuple[object, object]] = {}
+
+    def each() -> None:
+        odo, tr = gs.latest.get("ODOMETRY"), gs.latest.get("TRI_LOCAL_TRUTH")
+        if odo is not None and tr is not None and odo.time_usec == tr.time_usec:
+            pairs[odo.time_usec] = (odo, tr)
+
+    t0 = v.t
+    if v.capabilities.hover:  # a square at 3 m, then a hold: the filter sees accelerations both ways
+        for p in ((2.0, 0.0, -3.0), (2.0, 2.0, -3.0), (0.0, 2.0, -3.0), (0.0, 0.0, -3.0)):
+            goto(gs, p, None, pos_tol_m=0.3, att_tol_rad=1.0, settle_s=0.5, timeout_s=20.0, each=each)
+    gs.wait_until(lambda: v.t - t0 >= 60.0, 70.0, "60 s of flight", each)
+    nees: dict[str, list[float]] = {"position": [], "velocity": [], "attitude": []}
+    for odo, tr in pairs.values():
+        o, t = odo, tr
+        ep = np.array((o.x - t.x, o.y - t.y, o.z - t.z))  # type: ignore[attr-defined]
+        w, x, y, z = t.q  # type: ignore[attr-defined]
+        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        v_body_true = r.T @ np.array((t.vx, t.vy, t.vz))  # type: ignore[attr-defined]
+        ev = np.array((o.vx, o.vy, o.vz)) - v_body_true  # type: ignore[attr-defined]
+        est_e, true_e = quat_to_euler(tuple(o.q)), quat_to_euler(tuple(t.q))  # type: ignore[attr-defined]
+        ea = np.array([wrap_pi(a - b) for a, b in zip(est_e, true_e, strict=True)])
+        nees["position"].append(float(ep @ np.linalg.solve(_upper(o.pose_covariance, 0), ep)))  # type: ignore[attr-defined]
+        nees["velocity"].append(float(ev @ np.linalg.solve(_upper(o.velocity_covariance, 0), ev)))  # type: ignore[attr-defined]
+        nees["attitude"].append(float(ea @ np.linalg.solve(_upper(o.pose_covariance, 3), ea)))  # type: ignore[attr-defined]
+    lo, hi = CHI2_3_95
+    report = []
+    for name, values in nees.items():
+        x = np.array(values)
+        inside = float(np.mean((x >= lo) & (x <= hi)))
+        report.append((name, inside, float(x.mean())))
+    print(f"\n{v.airframe}: NEES over {len(pairs)} ODOMETRY samples: "
+          + "; ".join(f"{n} {f:.1%} inside, mean {m:.2f}" for n, f, m in report))
+    assert len(pairs) > 500
+    for name, inside, _ in report:
+        assert inside > 0.7, (name, report)
+    v.land()

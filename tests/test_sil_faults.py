@@ -32,6 +32,10 @@ from gcs_tools.flight import ensure_airborne, errors, goto, land
 from gcs_tools.sil_session import SilSession
 from mavlink_dialect import mavlink as ml
 
+# Fault tolerance measured on the truth: the allocation's and the health monitor's numbers, not
+# the estimator's GPS-limited accuracy (about 8 cm), which would hide them.
+TRUTH = "ground_truth"
+
 SPEED = "max"
 TARGET = (0.0, 0.0, -3.0)
 LEVEL = (0.0, 0.0, 0.0)
@@ -112,7 +116,7 @@ def assert_honest(watch: FaultWatch, at_least: int = 100) -> None:
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_no_false_alarm_in_a_nominal_flight(airframe):
     """Take off, fly tilted to (1, 1, -3), hold, land: the health never changes."""
-    with SilSession(speed=SPEED, seed=20, airframe=airframe) as (sil, gs):
+    with SilSession(speed=SPEED, seed=20, airframe=airframe, estimator=TRUTH) as (sil, gs):
         watch = FaultWatch(gs, 0.0)
         ensure_airborne(gs, 3.0)
         goto(gs, (1.0, 1.0, -3.0), (0.2, 0.1, 0.3), timeout_s=40)
@@ -128,7 +132,7 @@ def test_no_false_alarm_in_a_nominal_flight(airframe):
 
 
 def test_stuck_tilt_servo_while_rolled_then_level():
-    with SilSession(speed=SPEED, seed=21) as (sil, gs):
+    with SilSession(speed=SPEED, seed=21, estimator=TRUTH) as (sil, gs):
         attitude = [(0.2, 0.0, 0.0)]
         watch = hover_then_fault(gs, ml.TRI_FAULT_SERVO_STUCK, 6, 1.0, attitude[0])  # arm1.beta
         level_at = 1.0
@@ -148,7 +152,7 @@ def test_stuck_tilt_servo_while_rolled_then_level():
 
 
 def test_motor_at_60_percent_holds_position_and_attitude():
-    with SilSession(speed=SPEED, seed=22) as (sil, gs):
+    with SilSession(speed=SPEED, seed=22, estimator=TRUTH) as (sil, gs):
         watch = hover_then_fault(gs, ml.TRI_FAULT_MOTOR_EFFICIENCY, 0, 0.6)
         e_pos, e_att = worst_errors(gs, watch, [LEVEL], 3.0, WATCH_S)
         assert e_pos < 0.2 and e_att < 0.05, (e_pos, e_att)
@@ -160,7 +164,7 @@ def test_motor_at_60_percent_holds_position_and_attitude():
 
 
 def test_motor_at_50_percent_is_held_or_reported():
-    with SilSession(speed=SPEED, seed=23) as (sil, gs):
+    with SilSession(speed=SPEED, seed=23, estimator=TRUTH) as (sil, gs):
         watch = hover_then_fault(gs, ml.TRI_FAULT_MOTOR_EFFICIENCY, 0, 0.5)
         given_up: list[int] = []
 
@@ -177,7 +181,7 @@ def test_motor_at_50_percent_is_held_or_reported():
 
 
 def test_dead_motor_is_found_uncontrollable_within_half_a_second():
-    with SilSession(speed=SPEED, seed=24) as (sil, gs):
+    with SilSession(speed=SPEED, seed=24, estimator=TRUTH) as (sil, gs):
         watch = hover_then_fault(gs, ml.TRI_FAULT_MOTOR_EFFICIENCY, 0, 0.0)
         gs.wait_until(lambda: watch.uncontrollable_at is not None or gs.t - watch.t_fault > 3.0, 10.0,
                       "the verdict", gs.offboard_stream(lambda t: (TARGET, LEVEL)))
@@ -194,7 +198,7 @@ def test_dead_motor_is_found_uncontrollable_within_half_a_second():
 
 
 def test_six_inputs_motor_at_60_percent_holds():
-    with SilSession(speed=SPEED, seed=25, airframe="tilt_tri_1dof") as (sil, gs):
+    with SilSession(speed=SPEED, seed=25, airframe="tilt_tri_1dof", estimator=TRUTH) as (sil, gs):
         watch = hover_then_fault(gs, ml.TRI_FAULT_MOTOR_EFFICIENCY, 0, 0.6)
         e_pos, e_att = worst_errors(gs, watch, [LEVEL], 3.0, WATCH_S)
         assert e_pos < 0.2 and e_att < 0.05, (e_pos, e_att)
@@ -206,7 +210,7 @@ def test_six_inputs_stuck_servo_costs_a_horizontal_force_and_is_reported():
     """Rolled 0.2 rad, then level: arm 1's servo stuck at its roll angle (0.44 rad) fixes that arm's
     sideways force; with no null space the priorities give up horizontal force (attitude and height
     held), the hover wrench is lost: uncontrollable, with the lateral force as the reason."""
-    with SilSession(speed=SPEED, seed=26, airframe="tilt_tri_1dof") as (sil, gs):
+    with SilSession(speed=SPEED, seed=26, airframe="tilt_tri_1dof", estimator=TRUTH) as (sil, gs):
         attitude = [(0.2, 0.0, 0.0)]
         watch = hover_then_fault(gs, ml.TRI_FAULT_SERVO_STUCK, 3, 1.0, attitude[0])
         stream = gs.offboard_stream(lambda t: (TARGET, attitude[0]))
@@ -245,7 +249,7 @@ def circle_errors(gs: GroundStation, t_fault: float, from_s: float, to_s: float)
 def test_skew_rotors_weak_motor(efficiency):
     """The hover-equivalent rotor speed needs D_p w = 0.28 N m of each motor (limit 0.5): at 60 % the
     lowered limit (0.30) still holds it and the circle recovers; at 50 % it cannot: uncontrollable."""
-    with SilSession(speed=SPEED, seed=27, airframe="skew_tri_3in") as (sil, gs):
+    with SilSession(speed=SPEED, seed=27, airframe="skew_tri_3in", estimator=TRUTH) as (sil, gs):
         ensure_airborne(gs, 3.0)
         gs.wait_sim_time(20.0)  # on the circle
         gs.statustexts.clear()

@@ -15,6 +15,11 @@ from gcs_tools.recorder import FlightRecord
 from gcs_tools.sil_session import SilSession
 from mavlink_dialect import mavlink as ml
 
+# These flights check the controllers' precision (issue 2's 5 cm / 0.02 rad, the NDOB, bad input
+# changing nothing, bit-identical telemetry aligned on the wall-clock take-off) on a perfect state,
+# as the papers assume full-state feedback. The same flights on the EKF: tests/test_sil_estimator.py.
+TRUTH = "ground_truth"
+
 TARGET = (1.0, 1.0, -3.0)
 ATTITUDE = (0.2, 0.1, 0.3)
 SPEED = "4"  # lockstep at 4x wall time: fast, yet the client's 20 Hz stream never starves
@@ -39,7 +44,8 @@ def hold_and_measure(gs: GroundStation, seconds: float, each=None) -> tuple[floa
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_offboard_position_and_attitude_then_land(tmp_path, airframe):
-    with SilSession(speed=SPEED, seed=3, airframe=airframe, tlog=tmp_path / "flight.tlog") as (sil, gs):
+    with SilSession(speed=SPEED, seed=3, airframe=airframe, tlog=tmp_path / "flight.tlog",
+                    estimator=TRUTH) as (sil, gs):
         ensure_airborne(gs, 3.0)
         assert gs.px4_mode == PX4_HOLD
         goto(gs, TARGET, ATTITUDE, timeout_s=40)
@@ -57,7 +63,7 @@ def test_offboard_position_and_attitude_then_land(tmp_path, airframe):
 def test_disturbance_rejected_with_ndob(airframe):
     """Eq. (40) on from t = 0 of the sim (windows are in sim time); the NDOB must hold the pose."""
     args = ["--disturbance-window", "0", "1000", "--ndob", "on"]
-    with SilSession(speed=SPEED, seed=4, airframe=airframe, extra_args=args) as (sil, gs):
+    with SilSession(speed=SPEED, seed=4, airframe=airframe, extra_args=args, estimator=TRUTH) as (sil, gs):
         ensure_airborne(gs, 3.0)
         goto(gs, TARGET, ATTITUDE, timeout_s=40)
         status = gs.latest.get("TRI_SIM_STATUS")
@@ -71,7 +77,7 @@ def test_disturbance_rejected_with_ndob(airframe):
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_garbage_and_nan_setpoints_change_nothing(airframe):
-    with SilSession(speed=SPEED, seed=5, airframe=airframe) as (sil, gs):
+    with SilSession(speed=SPEED, seed=5, airframe=airframe, estimator=TRUTH) as (sil, gs):
         ensure_airborne(gs, 3.0)
         goto(gs, TARGET, ATTITUDE, timeout_s=40)
         # garbage datagrams to the autopilot's port, from another socket
@@ -108,7 +114,7 @@ def test_garbage_and_nan_setpoints_change_nothing(airframe):
 
 @pytest.mark.parametrize("airframe", ALL_AIRFRAMES)
 def test_commands_in_wrong_state_are_refused(airframe):
-    with SilSession(speed=SPEED, seed=6, airframe=airframe) as (sil, gs):
+    with SilSession(speed=SPEED, seed=6, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10, "telemetry")
         assert gs.command(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 3.0) \
@@ -125,7 +131,7 @@ def sample_trajectory(seed: int, airframe: str) -> tuple[float, dict[int, tuple]
     """Take off and hold; per-tick (position, attitude) keyed by vehicle time in ms, and the
     time of the first sample that left the ground."""
     rec = FlightRecord()
-    with SilSession(speed=SPEED, seed=seed, airframe=airframe) as (sil, gs):
+    with SilSession(speed=SPEED, seed=seed, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.listeners.append(rec.on_message)
         gs.wait_heartbeat()
         for name in ("LOCAL_POSITION_NED", "ATTITUDE"):  # every tick, so samples line up exactly

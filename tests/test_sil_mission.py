@@ -201,7 +201,9 @@ def test_mission_flown_tilted_then_rtl(airframe):
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_reposition_orbit_and_rtl_commands(airframe):
-    with SilSession(speed="max", seed=33, airframe=airframe) as (sil, gs):
+    # the orbit's radius to 8 cm is the guidance's precision: on the truth (the EKF's GPS-limited
+    # estimate wanders about as much)
+    with SilSession(speed="max", seed=33, airframe=airframe, estimator="ground_truth") as (sil, gs):
         ensure_airborne(gs, 2.5)
         # DO_REPOSITION by COMMAND_INT in a global frame: x/y are degE7, z above home
         lat, lon, _ = local_to_global(HOME, (2.0, 1.0, 0.0))

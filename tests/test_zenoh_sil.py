@@ -34,8 +34,10 @@ def command(target: int, cmd: int, *params: float) -> bytes:
 
 
 def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
+    # a transport test: its 5 cm gotos through the bridge are flown on the truth, not on the EKF
     with RouterProcess() as router, \
-            SilSession(speed=SPEED, seed=2, extra_args=["--zenoh", router.endpoint]) as (sil, direct):
+            SilSession(speed=SPEED, seed=2, extra_args=["--zenoh", router.endpoint],
+                       estimator="ground_truth") as (sil, direct):
         bridge_port, ardu_port = free_udp_port(), free_udp_port()
         with BridgeProcess(router.endpoint, [f"udpout:127.0.0.1:{bridge_port}", f"udpout:127.0.0.1:{ardu_port}"]):
             gs = GroundStation(f"udpin:127.0.0.1:{bridge_port}")

@@ -26,7 +26,8 @@ from autopilot.estimation.ekf_records import BARO, CONST_POS, GPS_ALT, GPS_POS, 
 from autopilot.estimation.ekf_tuning import EkfTuning
 from autopilot.mathutil import wrap_pi
 
-HISTORY = 64  # periods of nominal p, v kept for delayed GPS (256 ms at 250 Hz)
+HISTORY = 64  # periods of nominal p, v kept for delayed GPS, at least (256 ms at 250 Hz)
+HISTORY_MARGIN = 16  # periods beyond the GPS delay
 MAG_RESET_FLOOR_RAD = 0.02  # yaw 1 sigma after a heading reset, at least
 # job kinds: indices into Fusion._handlers
 JOB_GPS_POS, JOB_GPS_VEL, JOB_BARO, JOB_MAG, JOB_ZUPT, JOB_CONST_POS, JOB_GPS_RESET = range(7)
@@ -46,9 +47,8 @@ class Fusion:
         # walks the tilt (about 0.03 rad in a minute of 50 Hz fusion) along the unobservable direction
         ci = math.cos(self.incl)
         self.mag_h = heading_jacobian(ci * math.cos(self.decl), ci * math.sin(self.decl), math.sin(self.incl))
-        if round(tuning.gps_delay_s * 1e6) > (HISTORY - 4) * period_us:
-            raise ValueError(f"autopilot.estimator.gps_delay_s {tuning.gps_delay_s}: at most "
-                             f"{(HISTORY - 4) * period_us * 1e-6:.3f} s at this loop rate")
+        # the ring covers the GPS delay with a margin at any loop rate (paper 000's exp3 runs at 1 kHz)
+        self.history = max(HISTORY, math.ceil(tuning.gps_delay_s * 1e6 / period_us) + HISTORY_MARGIN)
         # set by the estimator every tick
         self.t_us = 0
         self.on_ground = False
@@ -65,8 +65,8 @@ class Fusion:
         self.const_pos: tuple[float, float] | None = None  # held position of constant-position fusion
         self.const_pos_sd = tuning.const_pos_noise_m
 
-        self._h_t = [0] * HISTORY
-        self._h_pv: list[tuple[float, ...]] = [(0.0,) * 6] * HISTORY
+        self._h_t = [0] * self.history
+        self._h_pv: list[tuple[float, ...]] = [(0.0,) * 6] * self.history
         self._h_i = -1
         self._h_n = 0
         self._dx = np.zeros(N_STATES)
@@ -79,10 +79,10 @@ class Fusion:
     def record(self, t_us: int) -> None:
         """Store this period's nominal p, v (minus the correction sums) for delayed fusion."""
         kf, c = self.kf, self.kf.corrections
-        i = self._h_i = (self._h_i + 1) % HISTORY
+        i = self._h_i = (self._h_i + 1) % self.history
         self._h_t[i] = t_us
         self._h_pv[i] = (kf.pn - c[6], kf.pe - c[7], kf.pd - c[8], kf.vn - c[3], kf.ve - c[4], kf.vd - c[5])
-        if self._h_n < HISTORY:
+        if self._h_n < self.history:
             self._h_n += 1
 
     def run_one(self) -> None:
@@ -93,10 +93,10 @@ class Fusion:
         """Estimated (p, v) at t_us (the nearest stored period), as the current estimate has it."""
         i = self._h_i
         n = min(max(round((self._h_t[i] - t_us) / self.period_us), 0), self._h_n - 1)
-        j = (i - n) % HISTORY
+        j = (i - n) % self.history
         while n < self._h_n - 1 and self._h_t[j] > t_us + self.period_us // 2:  # irregular stamps
             n += 1
-            j = (i - n) % HISTORY
+            j = (i - n) % self.history
         h = self._h_pv[j]
         c = self.kf.corrections
         return (h[0] + c[6], h[1] + c[7], h[2] + c[8], h[3] + c[3], h[4] + c[4], h[5] + c[5])

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from autopilot.params.estimator import ekf_params
 from autopilot.params.spec import ParamSpec
 from autopilot.params.stages import STAGE_PARAMS, Target, spec
 from autopilot.params.store import ParamStore
@@ -57,11 +58,10 @@ def _controller_params(ap: Autopilot, store: list[ParamStore]) -> list[ParamSpec
 
 
 def _estimator_params(ap: Autopilot) -> list[ParamSpec]:
-    """EST_TYPE (the registered estimators with a type_id: 0 ground_truth, 2 ekf) and the file's
+    """EST_TYPE (the registered estimators with a type_id: 0 ground_truth, 2 ekf) and each
     estimator's own parameters, bound to it only while it runs."""
     by_type = {int(f.type_id): n for n in ESTIMATORS.names()
                if (f := ESTIMATORS.factory(n)) is not None and hasattr(f, "type_id")}
-    file_cls = type(ap.estimator)
 
     def choose(v: float) -> None:
         name = by_type.get(int(v))
@@ -76,7 +76,20 @@ def _estimator_params(ap: Autopilot) -> list[ParamSpec]:
                   "State estimator: " + ", ".join(f"{k} {n}" for k, n in sorted(by_type.items()))
                   + " (a new one aligns again before arming is allowed)",
                   choose, integer=True, disarmed_only=True, source="estimator.name")
-    return [choice, *_stage(ap, "estimator", lambda: ap.estimator if type(ap.estimator) is file_cls else None)]
+    # every estimator's own parameters (EST_TYPE may switch to any), bound to it while it runs
+    section = ap.airframe.autopilot.estimator
+    stage_specs: list[ParamSpec] = []
+    for name in ESTIMATORS.names():
+        builder, factory = STAGE_PARAMS.get(("estimator", name)), ESTIMATORS.factory(name)
+        if builder is None or factory is None:
+            continue
+        probe = ap.estimator if type(ap.estimator) is factory else ap.make_estimator(name)
+
+        def live(f: Any = factory) -> Any:
+            return ap.estimator if type(ap.estimator) is f else None
+
+        stage_specs += builder(ap, probe, section, live)
+    return [choice, *stage_specs, *ekf_params(ap)]
 
 
 def _stage(ap: Autopilot, family: str, target: Target) -> list[ParamSpec]:

@@ -16,7 +16,7 @@ from gcs_tools.scenarios import p001_hover, p002_circle
 from gcs_tools.scenarios.definitions import DISTURBANCE_WINDOW_S, SCENARIOS
 from gcs_tools.scenarios.result import RunResult
 
-Run = Callable[[Path, str, int], RunResult]
+Run = Callable[[Path, str, int, str], RunResult]  # out, speed, seed, estimator
 Redraw = Callable[[Path, Path, dict[str, Any]], list[Path]]  # (tlog, out folder, metrics) -> figures
 
 
@@ -32,10 +32,10 @@ class Entry:
 def _paper000(name: str) -> Entry:
     sc = SCENARIOS[name]
 
-    def run(out: Path, speed: str, seed: int) -> RunResult:
+    def run(out: Path, speed: str, seed: int, estimator: str) -> RunResult:
         from gcs_tools.scenarios.runner import fly
 
-        return fly(sc, out, speed=speed, seed=seed)
+        return fly(sc, out, speed=speed, seed=seed, estimator=estimator)
 
     def redraw(tlog: Path, out: Path, meta: dict[str, Any]) -> list[Path]:
         from gcs_tools.scenarios import figures
@@ -65,7 +65,7 @@ def _p002_redraw(tlog: Path, out: Path, meta: dict[str, Any]) -> list[Path]:
 CATALOG: dict[str, Entry] = {e.name: e for e in [
     *(_paper000(n) for n in SCENARIOS),
     Entry("p001-hover", p001_hover.TITLE, p001_hover.AIRFRAME,
-          lambda out, speed, seed: p001_hover.fly(out, speed, seed), _p001_redraw),
+          lambda out, speed, seed, est: p001_hover.fly(out, speed, seed, est), _p001_redraw),
     Entry("p002-circle", p002_circle.TITLE, p002_circle.AIRFRAME,
-          lambda out, speed, seed: p002_circle.fly(out, speed, seed), _p002_redraw),
+          lambda out, speed, seed, est: p002_circle.fly(out, speed, seed, est), _p002_redraw),
 ]}

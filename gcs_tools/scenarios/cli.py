@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from gcs_tools.scenarios import figures
 from gcs_tools.scenarios.catalog import CATALOG
+from gcs_tools.scenarios.result import PAPER_ESTIMATOR
 from gcs_tools.tlog import read_tlog
 
 
@@ -23,6 +24,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     run.add_argument("--out", default="runs", help="output folder (one sub-folder per run)")
     run.add_argument("--speed", default="4", help="lockstep speed factor (1, N or max)")
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--estimator", default=PAPER_ESTIMATOR,
+                     help="the autopilot's estimator (default ground_truth: the papers' claims are for full-state "
+                          "feedback; ekf reruns them on the simulated sensors)")
     scs.add_parser("list", help="list the experiments")
     p = sub.add_parser("plot", help="redraw a run's figures from its tlog (metrics.json beside it gives the reference)")
     p.add_argument("tlog")
@@ -61,7 +65,7 @@ def run_cmd(args: argparse.Namespace) -> int:
     bar = tqdm(names, unit="run", disable=not args.all)
     for name in bar:
         bar.set_description(name)
-        res = CATALOG[name].run(Path(args.out) / name, args.speed, args.seed)
+        res = CATALOG[name].run(Path(args.out) / name, args.speed, args.seed, args.estimator)
         lines.append(summary_line(name, res.metrics))
         tqdm.write(lines[-1])
     print(f"outputs in {Path(args.out).resolve()}")

@@ -27,7 +27,7 @@ from typing import Any
 from airframes import load_airframe
 from gcs_tools.flight import angle_error, ensure_airborne, goto, land
 from gcs_tools.params_client import param_get
-from gcs_tools.scenarios.result import RunResult
+from gcs_tools.scenarios.result import PAPER_ESTIMATOR, RunResult
 from gcs_tools.sil_session import SilSession
 from gcs_tools.tlog import read_tlog
 
@@ -79,12 +79,13 @@ def evaluate(tlog: Path, t0: float) -> dict[str, Any]:
     }
 
 
-def fly(out: Path, speed: str = "4", seed: int = 0) -> RunResult:
+def fly(out: Path, speed: str = "4", seed: int = 0, estimator: str = PAPER_ESTIMATOR) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     tlog = out / "flight.tlog"
     wall0 = time.monotonic()
     with open(out / "sil.log", "w") as log, SilSession(speed=speed, seed=seed, airframe=AIRFRAME, tlog=tlog,
-                                                        extra_args=["--ndob", "off"], log=log) as (sil, gs):
+                                                        extra_args=["--ndob", "off"], log=log,
+                                                        estimator=estimator) as (sil, gs):
         gs.wait_heartbeat()
         eps_max = param_get(gs, "HINF_EPS_MAX")
         margin = param_get(gs, "HINF_MARGIN")

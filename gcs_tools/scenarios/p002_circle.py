@@ -21,7 +21,7 @@ from typing import Any
 
 from airframes import load_airframe
 from gcs_tools.flight import land
-from gcs_tools.scenarios.result import RunResult
+from gcs_tools.scenarios.result import PAPER_ESTIMATOR, RunResult
 from gcs_tools.sil_session import SilSession
 from gcs_tools.tlog import read_tlog
 
@@ -60,12 +60,12 @@ def evaluate(tlog: Path, t0: float) -> dict[str, Any]:
     }
 
 
-def fly(out: Path, speed: str = "max", seed: int = 0) -> RunResult:
+def fly(out: Path, speed: str = "max", seed: int = 0, estimator: str = PAPER_ESTIMATOR) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     tlog = out / "flight.tlog"
     wall0 = time.monotonic()
     with open(out / "sil.log", "w") as log, SilSession(speed=speed, seed=seed, airframe=AIRFRAME, tlog=tlog,
-                                                        log=log) as (sil, gs):
+                                                        log=log, estimator=estimator) as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
         gs.arm()

@@ -6,6 +6,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+# The papers' experiments are claims about their controllers with full-state feedback: the
+# scenarios fly on the simulator's truth unless told otherwise (tri-gcs scenario run --estimator ekf
+# reruns them on the simulated sensors).
+PAPER_ESTIMATOR = "ground_truth"
+
 
 @dataclass
 class RunResult:

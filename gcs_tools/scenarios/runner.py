@@ -22,7 +22,7 @@ from gcs_tools.flight import ensure_airborne, land
 from gcs_tools.scenarios import figures, metrics
 from gcs_tools.scenarios.definitions import DISTURBANCE_WINDOW_S, Scenario
 from gcs_tools.scenarios.references import ORIGIN_NED, Reference
-from gcs_tools.scenarios.result import RunResult
+from gcs_tools.scenarios.result import PAPER_ESTIMATOR, RunResult
 from gcs_tools.sil_session import SilSession
 from gcs_tools.tlog import read_tlog
 from mavlink_dialect import mavlink as ml
@@ -60,13 +60,13 @@ def send_disturbance(gs: GroundStation, on: bool, origin_sim_s: float) -> None:
         gs.conn.mav.tri_sim_fault_send(1, 0, ml.TRI_FAULT_DISTURBANCE_PROFILE, 0, origin_sim_s, int(on))
 
 
-def fly(sc: Scenario, out: Path, speed: str = "4", seed: int = 0) -> RunResult:
+def fly(sc: Scenario, out: Path, speed: str = "4", seed: int = 0, estimator: str = PAPER_ESTIMATOR) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     tlog = out / "flight.tlog"
     args = ["--ndob", "on" if sc.ndob else "off", "--controller", sc.controller, "--loop-rate", str(sc.loop_rate_hz)]
     wall0 = time.monotonic()
     with open(out / "sil.log", "w") as log, SilSession(speed=speed, seed=seed, tlog=tlog, extra_args=args,
-                                                        log=log) as (sil, gs):
+                                                        log=log, estimator=estimator) as (sil, gs):
         ensure_airborne(gs, -ORIGIN_NED[2])
         r0 = sc.reference(0.0)
         hold = {"next": -1.0}
