@@ -71,7 +71,9 @@ outputs:
 autopilot:
   loop_rate_hz: 250
   estimator:
-    name: ground_truth
+    # ekf (EST_TYPE 2) on the simulated sensors, as PX4 flies on EKF2; ground_truth (EST_TYPE 0,
+    # tri-sil --estimator ground_truth) on the simulator's truth, with optional added noise:
+    name: ekf
     position_noise_m: 0.0
     attitude_noise_rad: 0.0
     # ekf (EST_TYPE 2): the output velocity stays the filter's; the H-infinity loop tracks the

@@ -36,6 +36,7 @@ from autopilot.output_map import DISARMED_CHANNELS, OutputMap
 from autopilot.params import build_param_store
 from autopilot.params.protocol import ParamService
 from autopilot.registry import ALLOCATORS, CONTROLLERS, ESTIMATORS, OBSERVERS
+from autopilot.stage_checks import check_stages
 from autopilot.types import ZERO_WRENCH, AllocationResult, TrajectorySetpoint, VehicleState, Wrench
 from mavlink_dialect import mavlink as ml
 
@@ -61,6 +62,7 @@ class Autopilot:
         self._seed = seed
         self.estimator = self.make_estimator(estimator_name or cfg.estimator["name"])
         self.controller = CONTROLLERS.create(controller_name or cfg.controller["name"], airframe, cfg.controller)
+        check_stages(self.controller, self.estimator)
         obs_cfg = dict(cfg.observer)
         if observer_enabled is not None:
             obs_cfg["enabled"] = observer_enabled
@@ -136,7 +138,9 @@ class Autopilot:
 
     def select_estimator(self, name: str) -> None:
         """EST_TYPE, disarmed: the new estimator starts from nothing (the EKF aligns again)."""
-        self.estimator = self.make_estimator(name)
+        new = self.make_estimator(name)
+        check_stages(self.controller, new)
+        self.estimator = new
         self.commander.estimator = self.estimator
         self.state = self.estimator.estimate(self.t)
 

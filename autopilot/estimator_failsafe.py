@@ -21,6 +21,10 @@ In the air (armed and flying), per tick:
 * **GPS regained** (``gps_lost_s`` back to 0): announced (INFO, "GPS regained: <mode> continues");
   the mode stays, as after every failsafe here. The filter blends the returning fix in.
 
+* **Compass or barometer rejected** (the EKF's ``mag_fault`` / ``baro_fault``: three rejections in a
+  row): WARNING "compass rejected …" / "barometer rejected …", INFO when fused again. No mode
+  change: the filter holds the heading on the gyros, the height on GPS and the IMU.
+
 Each is taken once per loss, and only after the estimate was valid once (alignment is no
 loss). Reading is defensive: an estimator without ``gps_lost_s`` never loses GPS; one without
 ``healthy`` is healthy when ``valid``.
@@ -36,7 +40,14 @@ from autopilot.types import VehicleState
 if TYPE_CHECKING:
     from autopilot.commander import Commander
 
-EMERGENCY, CRITICAL, INFO = 0, 2, 6  # MAV_SEVERITY
+EMERGENCY, CRITICAL, WARNING, INFO = 0, 2, 4, 6  # MAV_SEVERITY
+
+# sensor faults the estimator reports (attribute, announced when it starts, when it ends): the
+# vehicle flies on, the filter holds that quantity on its other sources
+SENSOR_FAULTS = (
+    ("mag_fault", "compass rejected (magnetic disturbance?): heading held on the gyros", "compass fused again"),
+    ("baro_fault", "barometer rejected (a step?): height held on GPS and the IMU", "barometer fused again"),
+)
 
 
 def unhealthy_reason(estimator: Any) -> str:
@@ -54,6 +65,7 @@ class EstimatorFailsafe:
         self.gps_lost = False
         self.position_lost = False
         self._was_valid = False  # before the first valid estimate (alignment) nothing is "lost"
+        self._sensor_fault = {attr: False for attr, _, _ in SENSOR_FAULTS}
 
     def arming_refusal(self) -> str:
         why = unhealthy_reason(self.c.estimator)
@@ -70,6 +82,11 @@ class EstimatorFailsafe:
         if not self._was_valid:
             self._was_valid = valid
             return
+        for attr, started, ended in SENSOR_FAULTS:
+            bad = bool(getattr(est, attr, False))
+            if bad != self._sensor_fault[attr]:
+                self._sensor_fault[attr] = bad
+                c.notify(WARNING if bad else INFO, started if bad else ended)
         if lost and not self.gps_lost:
             self.gps_lost = True
             c.notify(CRITICAL, "GPS lost: dead reckoning" + (f", {self._hold(t)}" if flying else ""))

@@ -9,7 +9,8 @@ from typing import Any
 from mavlink_dialect import mavutil_connection
 
 WANTED = ("LOCAL_POSITION_NED", "ATTITUDE", "TRI_ACTUATOR_STATE", "TRI_ALLOCATION_STATUS",
-          "TRI_CONTROLLER_STATUS", "TRI_DISTURBANCE_ESTIMATE", "TRI_SIM_STATUS", "TRI_CIRCLE_STATUS", "HEARTBEAT")
+          "TRI_CONTROLLER_STATUS", "TRI_DISTURBANCE_ESTIMATE", "TRI_SIM_STATUS", "TRI_CIRCLE_STATUS", "HEARTBEAT",
+          "TRI_LOCAL_TRUTH", "ESTIMATOR_STATUS", "ODOMETRY")  # the truth beside the estimate
 
 
 def vehicle_time(msg: Any) -> float | None:

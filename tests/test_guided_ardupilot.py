@@ -19,6 +19,10 @@ from gcs_tools.client import GroundStation
 from gcs_tools.sil_session import SilSession
 from mavlink_dialect import mavlink as ml
 
+# arrived and held, on the EKF's estimate: paper 001's loop follows the estimate's GPS-driven wander
+# to about 6 cm (paper 000's to 1-3 cm; a 5 cm bound on the truth is tests/test_sil_flight.py's)
+HELD_M = 0.1
+
 HOME = (47.397742, 8.545594, 0.0)
 POS_ONLY = 0b0000_1111_1111_1000  # type_mask: position only (3576)
 
@@ -61,7 +65,7 @@ def guided_waypoint(gs: GroundStation, ned: tuple[float, float, float]) -> int:
 
 
 def reach(gs: GroundStation, ned: tuple[float, float, float], timeout_s: float = 30.0) -> None:
-    gs.wait_until(lambda: math.dist(gs.position(), ned) < 0.05, timeout_s, f"the position {ned}")
+    gs.wait_until(lambda: math.dist(gs.position(), ned) < HELD_M, timeout_s, f"the position {ned}")
 
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
@@ -87,7 +91,7 @@ def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe
         goto_global_int(gs, target)
         reach(gs, target)
         gs.wait_sim_time(2.0)  # held without a stream
-        assert math.dist(gs.position(), target) < 0.05 and mode_name(gs) == "GUIDED"
+        assert math.dist(gs.position(), target) < HELD_M and mode_name(gs) == "GUIDED"
 
         # simple_goto: the guided waypoint
         target = (-1.0, 2.0, -3.0)
@@ -105,7 +109,7 @@ def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe
             if -0.25 < v.x < 0.75:  # the middle of the leg from x = -1 to 1.5: cruising
                 speeds.append(math.hypot(v.vx, v.vy))
 
-        gs.wait_until(lambda: math.dist(gs.position(), target) < 0.05, 30.0, "the slow leg", sample)
+        gs.wait_until(lambda: math.dist(gs.position(), target) < HELD_M, 30.0, "the slow leg", sample)
         cruise = sum(speeds) / len(speeds)
         # the estimate's velocity carries the GPS corrections (the EKF's output lag): a peak a few
         # cm/s over the set speed is the estimate's, not the leg's
@@ -114,7 +118,7 @@ def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe
         # CONDITION_YAW: 90 deg absolute, clockwise
         assert gs.command(ml.MAV_CMD_CONDITION_YAW, 90.0, 30.0, 1, 0) == ml.MAV_RESULT_ACCEPTED
         gs.wait_until(lambda: abs(gs.attitude()[2] - math.pi / 2) < 0.02, 20.0, "yaw 90 deg")
-        assert math.dist(gs.position(), target) < 0.05  # turned in place
+        assert math.dist(gs.position(), target) < HELD_M  # turned in place
 
         # refusals: terrain frame, NaN latitude (both counted, with a reason)
         gs.statustexts.clear()
@@ -126,7 +130,7 @@ def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe
         gs.wait_sim_time(1.2)
         assert gs.latest["SYS_STATUS"].errors_count1 >= rejected + 2
         assert any("terrain" in s for s in gs.statustexts)
-        assert math.dist(gs.position(), target) < 0.05
+        assert math.dist(gs.position(), target) < HELD_M
 
         # BRAKE (17) holds; RTL (6, from a client speaking ArduPilot) goes home and lands
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 17, 0) == ml.MAV_RESULT_ACCEPTED

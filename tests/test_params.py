@@ -97,7 +97,7 @@ def test_float32_values_at_the_limit_pass_and_are_stored_short():
 
 
 def test_sets_reach_the_live_stages():
-    ap = make_ap()
+    ap = make_ap(estimator_name="ground_truth")  # EST_POS_NOISE reaches the ground-truth estimator it runs
     store = ap.params.store
     for name, value in [("FL_SIG2_X", 10.5), ("FL_SIG1_YAW", 4.0), ("COM_OF_LOSS_T", 2.0), ("MIS_TAKEOFF_ALT", 4.0),
                         ("MPC_LAND_SPEED", 0.7), ("GUID_MAX_SPD", 1.5), ("GUID_POS_BW", 1.0), ("GUID_MAX_RATE", 0.5),
@@ -111,6 +111,9 @@ def test_sets_reach_the_live_stages():
     assert ap.observer.limit[4] == 3.0
     assert ap.allocator.low_thrust == 0.2 and ap.allocator.max_iterations == 80
     assert ap.estimator.pos_noise == 0.01
+    ekf = make_ap()  # the airframe's EKF: EST_POS_NOISE is kept for the ground-truth estimator, EKF2_* go to it
+    assert ekf.params.store.set("EST_POS_NOISE", 0.02).accepted and not hasattr(ekf.estimator, "pos_noise")
+    assert ekf.params.store.set("EKF2_NOAID_TOUT", 7.0).accepted and ekf.estimator.tuning.noaid_timeout_s == 7.0
 
 
 def test_allocator_weights_rebuild_it_only_while_disarmed():
@@ -130,7 +133,13 @@ def test_controller_choice_carries_the_gains_set_for_each_controller():
     store = ap.params.store
     assert store.set("PID_KP_Z", 42.0).accepted  # not running: kept for later
     assert store.set("FL_SIG2_Z", 1.5).accepted
+    # the PID baseline flies on the truth only: refused on the airframe's EKF, with the reason, nothing changed
+    refused = store.set("CTRL_TYPE", 2)
+    assert not refused.accepted and "ground-truth estimator only" in refused.reason
+    assert type(ap.controller).__name__ == "FeedbackLinearization" and store.value("CTRL_TYPE") == 1
+    assert store.set("EST_TYPE", 0).accepted
     assert store.set("CTRL_TYPE", 2).accepted
+    assert not store.set("EST_TYPE", 2).accepted and store.value("EST_TYPE") == 0  # nor the EKF under the PID
     assert type(ap.controller).__name__ == "PaperPid" and ap.controller.kp[2] == 42.0
     assert store.set("CTRL_TYPE", 1).accepted
     assert ap.controller.sigma2[2] == 1.5

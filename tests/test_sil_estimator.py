@@ -34,6 +34,13 @@ def _switch_to_ekf_and_try_to_arm(v: Vehicle) -> None:
     assert any("arming refused: estimator" in s for s in v.gs.statustexts[-3:]), v.gs.statustexts[-3:]
 
 
+def _airborne_on_the_ekf(v: Vehicle, settle_s: float) -> None:
+    v.wait(0.5)
+    v.param_set("EST_TYPE", EKF)  # the airframes' default; set all the same, as a user may have changed it
+    v.takeoff(3.0)
+    v.wait(settle_s)
+
+
 class Truth:
     """Estimate (LOCAL_POSITION_NED) beside truth (TRI_LOCAL_TRUTH), sampled as they arrive."""
 
@@ -104,10 +111,7 @@ def test_arming_waits_for_the_ekf_then_the_vehicle_flies_on_it(ground_station: V
 def test_gps_loss_holds_lands_without_a_fly_away_and_recovers(ground_station: Vehicle) -> None:
     v = ground_station
     gs = v.gs
-    v.wait(0.5)
-    v.param_set("EST_TYPE", EKF)
-    v.takeoff(3.0)
-    v.wait(3.0)
+    _airborne_on_the_ekf(v, settle_s=3.0)
     truth = Truth(v)
     gs.wait_sim_time(0.5, truth.sample)
     start = np.array(truth.truth[-1])
@@ -207,4 +211,46 @@ def test_nees_of_a_60_s_sil_flight_from_odometry_and_the_relayed_truth(ground_st
     assert len(pairs) > 500
     for name, inside, _ in report:
         assert inside > 0.7, (name, report)
+    v.land()
+
+
+@pytest.mark.every_airframe()
+def test_compass_disturbance_and_baro_step_are_reported_and_flown_through(ground_station: Vehicle) -> None:
+    """TRI_SIM_FAULT 6 (0.15 gauss along body x, a third of the earth's field) and 7 (a 5 m step of
+    the pressure altitude): each rejected by the EKF, announced, visible in ESTIMATOR_STATUS's test
+    ratios, and flown through: the vehicle stays in the air, in its mode, at its height."""
+    v = ground_station
+    gs = v.gs
+    _airborne_on_the_ekf(v, settle_s=2.0)
+    mode = v.mode
+    truth = Truth(v)
+    seen = len(gs.statustexts)
+    worst = {"mag": 0.0, "vert": 0.0}
+
+    def each() -> None:
+        truth.sample()
+        s = gs.latest.get("ESTIMATOR_STATUS")
+        if s is not None:
+            worst["mag"] = max(worst["mag"], s.mag_ratio)
+            worst["vert"] = max(worst["vert"], s.pos_vert_ratio)
+
+    def said(text: str) -> bool:
+        return any(text in s for s in gs.statustexts[seen:])
+
+    v.inject_fault("mag_disturbance", index=0, value=0.15)
+    gs.wait_until(lambda: said("compass rejected"), 5.0, "the compass rejection", each)
+    gs.wait_sim_time(5.0, each)
+    v.inject_fault("mag_disturbance", enable=False)
+    gs.wait_until(lambda: said("compass fused again"), 10.0, "the compass back", each)
+    v.inject_fault("baro_step", value=5.0)
+    gs.wait_until(lambda: said("barometer rejected"), 5.0, "the barometer rejection", each)
+    gs.wait_sim_time(4.0, each)
+    v.inject_fault("baro_step", enable=False)
+    gs.wait_until(lambda: said("barometer fused again"), 10.0, "the barometer back", each)
+    z = np.array(truth.truth)[:, 2]
+    print(f"\n{v.airframe}: largest test ratios: heading {worst['mag']:.1f}, vertical {worst['vert']:.1f}; "
+          f"true height {-z.max():.2f}..{-z.min():.2f} m; {gs.statustexts[seen:]}")
+    assert worst["mag"] > 1.0 and worst["vert"] > 1.0  # rejected, as ESTIMATOR_STATUS reports it
+    assert v.armed and v.in_air and v.mode == mode
+    assert np.all(np.abs(z + 3.0) < 0.5)  # the 5 m baro step moved the vehicle by less than 0.5 m
     v.land()

@@ -40,6 +40,11 @@ def _gains(config: dict[str, object], key: str) -> tuple[float, ...]:
 @CONTROLLERS.register("pid")
 class PaperPid:
     type_id = 2
+    # Flown on the EKF (the default estimator) this baseline climbs away at take-off, on every loop
+    # rate tried (250 Hz, 1 kHz), while feedback linearization flies the same estimate; not yet
+    # understood (issue 12's note). Until then it refuses any estimator but the truth.
+    truth_only = ("the PID baseline (paper 000's exp3 comparison) flies on the ground-truth estimator only "
+                  "(EST_TYPE 0, --estimator ground_truth): on the EKF it climbs away at take-off")
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         require_full_wrench(airframe, "the PID baseline")

@@ -15,6 +15,7 @@ from autopilot.params.stages import STAGE_PARAMS, Target, spec
 from autopilot.params.store import ParamStore
 from autopilot.params.vehicle import failsafe_params, guidance_params, system_params
 from autopilot.registry import CONTROLLERS, ESTIMATORS
+from autopilot.stage_checks import check_stages
 
 if TYPE_CHECKING:
     from autopilot.app import Autopilot
@@ -47,7 +48,9 @@ def _controller_params(ap: Autopilot, store: list[ParamStore]) -> list[ParamSpec
             known = ", ".join(f"{k} {n}" for k, n in sorted(by_type.items()))
             raise ValueError(f"no controller of type {int(v)} (known: {known})")
         if int(ap.controller.type_id) != int(v):
-            ap.controller = CONTROLLERS.create(name, ap.airframe, section)
+            new = CONTROLLERS.create(name, ap.airframe, section)
+            check_stages(new, ap.estimator)  # refused with its reason: nothing changes
+            ap.controller = new
             store[0].reapply(gain_names)  # the new controller starts from the file: give it the set gains
 
     ids = sorted(by_type)
