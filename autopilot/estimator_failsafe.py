@@ -22,7 +22,8 @@ In the air (armed and flying), per tick:
   the mode stays, as after every failsafe here. The filter blends the returning fix in.
 
 * **Compass or barometer rejected** (the EKF's ``mag_fault`` / ``baro_fault``: three rejections in a
-  row): WARNING "compass rejected …" / "barometer rejected …", INFO when fused again. No mode
+  row) for 1 s: WARNING "compass rejected …" / "barometer rejected …", INFO when fused again (a
+  touchdown gives the barometer a short streak: no announcement). No mode
   change: the filter holds the heading on the gyros, the height on GPS and the IMU.
 
 Each is taken once per loss, and only after the estimate was valid once (alignment is no
@@ -42,6 +43,8 @@ if TYPE_CHECKING:
 
 EMERGENCY, CRITICAL, WARNING, INFO = 0, 2, 4, 6  # MAV_SEVERITY
 
+# a rejection streak this long before it is announced: a touchdown's brief baro streak is no fault
+SENSOR_FAULT_ANNOUNCE_S = 1.0
 # sensor faults the estimator reports (attribute, announced when it starts, when it ends): the
 # vehicle flies on, the filter holds that quantity on its other sources
 SENSOR_FAULTS = (
@@ -66,6 +69,7 @@ class EstimatorFailsafe:
         self.position_lost = False
         self._was_valid = False  # before the first valid estimate (alignment) nothing is "lost"
         self._sensor_fault = {attr: False for attr, _, _ in SENSOR_FAULTS}
+        self._fault_since: dict[str, float | None] = {attr: None for attr, _, _ in SENSOR_FAULTS}
 
     def arming_refusal(self) -> str:
         why = unhealthy_reason(self.c.estimator)
@@ -84,9 +88,16 @@ class EstimatorFailsafe:
             return
         for attr, started, ended in SENSOR_FAULTS:
             bad = bool(getattr(est, attr, False))
-            if bad != self._sensor_fault[attr]:
-                self._sensor_fault[attr] = bad
-                c.notify(WARNING if bad else INFO, started if bad else ended)
+            since = self._fault_since[attr]
+            if bad and since is None:
+                since = t
+            self._fault_since[attr] = since if bad else None
+            if bad and since is not None and not self._sensor_fault[attr] and t - since >= SENSOR_FAULT_ANNOUNCE_S:
+                self._sensor_fault[attr] = True
+                c.notify(WARNING, started)
+            elif not bad and self._sensor_fault[attr]:
+                self._sensor_fault[attr] = False
+                c.notify(INFO, ended)
         if lost and not self.gps_lost:
             self.gps_lost = True
             c.notify(CRITICAL, "GPS lost: dead reckoning" + (f", {self._hold(t)}" if flying else ""))

@@ -242,15 +242,17 @@ def test_compass_disturbance_and_baro_step_are_reported_and_flown_through(ground
     gs.wait_sim_time(5.0, each)
     v.inject_fault("mag_disturbance", enable=False)
     gs.wait_until(lambda: said("compass fused again"), 10.0, "the compass back", each)
+    baro_from = len(truth.truth)
     v.inject_fault("baro_step", value=5.0)
     gs.wait_until(lambda: said("barometer rejected"), 5.0, "the barometer rejection", each)
-    gs.wait_sim_time(4.0, each)
+    gs.wait_sim_time(2.0, each)  # a step of about 3.5 s: under the 5 s after which the offset is re-estimated
     v.inject_fault("baro_step", enable=False)
     gs.wait_until(lambda: said("barometer fused again"), 10.0, "the barometer back", each)
-    z = np.array(truth.truth)[:, 2]
+    z = np.array(truth.truth)[baro_from:, 2]  # from the baro step on (the compass phase moves a spinning
+    # skew_tri_3in's circle by decimetres: its heading is in its circle's phase)
     print(f"\n{v.airframe}: largest test ratios: heading {worst['mag']:.1f}, vertical {worst['vert']:.1f}; "
           f"true height {-z.max():.2f}..{-z.min():.2f} m; {gs.statustexts[seen:]}")
     assert worst["mag"] > 1.0 and worst["vert"] > 1.0  # rejected, as ESTIMATOR_STATUS reports it
     assert v.armed and v.in_air and v.mode == mode
-    assert np.all(np.abs(z + 3.0) < 0.5)  # the 5 m baro step moved the vehicle by less than 0.5 m
+    assert np.all(np.abs(z - z[0]) < 0.5)  # the 5 m baro step moved the vehicle by less than 0.5 m
     v.land()
