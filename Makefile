@@ -3,6 +3,10 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+BENCH_STAMP := $(VENV)/.installed-bench
+# the project's bytecode, written once (only what changed is rewritten): every tri-sil start reads it instead of
+# compiling 40k lines again, also where PYTHONDONTWRITEBYTECODE keeps Python from writing it itself
+COMPILE := $(BIN)/python -m compileall -q autopilot simulator gcs_tools mavlink_dialect airframes benchmarks
 
 .PHONY: venv demo test bench soak lint clean
 
@@ -14,13 +18,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
 demo: $(STAMP)
+	@$(COMPILE)
 	$(BIN)/python -m gcs_tools.demo
 
 test: $(STAMP)
+	@$(COMPILE)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
+bench: $(BENCH_STAMP)  # about 20 min: every airframe, RotorPy beside us, 10 min of the real-time mode
+	@$(COMPILE)
 	$(BIN)/python -m benchmarks.run_all
 
 soak: $(STAMP)  # an hour of simulated flight per airframe (~10-15 min wall each): memory and lockstep

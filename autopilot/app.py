@@ -1,9 +1,11 @@
 """The autopilot: one fixed-rate tick that runs the whole pipeline.
 
-    GCS messages (drained at the tick) -> commander / navigator goals
-    sim messages -> estimator -> state
+    control (the critical path, what the simulator waits for):
+    sim messages -> estimator -> state -> commander, missions
     navigator -> trajectory setpoint -> controller (+ NDOB estimate) -> wrench U
     -> allocator -> actuator setpoint -> output map -> 16 channels -> HIL_ACTUATOR_CONTROLS
+    serve (after the answer, while the simulator integrates the period):
+    telemetry of the period -> GCS messages (drained at this loop boundary) -> commander / navigator goals
 
 The same tick runs in lockstep (driven by HIL_SENSOR) and on the wall clock (driven by a timer).
 """
@@ -84,6 +86,7 @@ class Autopilot:
         self.counters: Counter[str] = Counter()
         self.last_reject_notice_t = -1e9
         self.sim_outbox: list[Any] = []
+        self._feedback_inbox: list[Any] = []  # TRI_ACTUATOR_STATE since the last serve()
 
         self.time_usec = 0
         self.t = 0.0
@@ -193,7 +196,7 @@ class Autopilot:
         elif kind == "TRI_ACTUATOR_STATE":
             self.actuator_feedback = msg
             self.estimator.on_actuator_state(msg)
-            self.health.on_actuator_state(msg)
+            self._feedback_inbox.append(msg)  # the health monitor's, in serve(): off the critical path
         elif kind == "TRI_SIM_STATUS":
             if self.reproducible:
                 msg.real_time_factor = 0.0  # a wall-clock ratio: not part of a reproducible flight
@@ -218,6 +221,15 @@ class Autopilot:
         self.gcs_outbox.clear()
 
     def tick(self, time_usec: int) -> list[float]:
+        """One whole period: the control step, then the services (as real time and the tests run it)."""
+        self.control(time_usec)
+        self.serve(time_usec)
+        return self.controls
+
+    def control(self, time_usec: int) -> list[float]:
+        """The critical path of the period, from the sensors of time_usec to the 16 channels: what the
+        simulator waits for. Lockstep answers with them before serve() runs (telemetry and ground-station
+        input then overlap the simulator's integration)."""
         # dt from the integer microsecond clock: one value per period (differences of float seconds
         # took seven), so the same seed and inputs give the same flight bit for bit
         step_us = time_usec - self.time_usec
@@ -228,12 +240,6 @@ class Autopilot:
 
         self.state = self.estimator.estimate(self.t)
         self.commander.state = self.state
-        mode_before = self.commander.status.mode
-        self.handle_gcs()
-        if self.commander.status.mode == FlightMode.OFFBOARD and mode_before != FlightMode.OFFBOARD:
-            self._enter_offboard()
-        self.commander.update(self.t, self.state)
-        self.mission.tick(self.t)
 
         st = self.commander.status
         if st.armed and st.flying:
@@ -259,16 +265,37 @@ class Autopilot:
             self.allocator.reset()
             self.last_allocation = None
             self.controls = list(self._neutral_channels)
-        for name, build in self.telemetry.due(time_usec):
-            msg = build(self)
-            if msg is not None:
-                self.gcs.send_variants(msg, peer_variants(self, name, msg))
-        for hook in TICK_HOOKS:
-            hook(self)
         if not all(math.isfinite(c) for c in self.controls):  # defence in depth: never emit NaN
             self.counters["nonfinite_outputs"] += 1
             self.controls = list(DISARMED_CHANNELS)
         return self.controls
+
+    def serve(self, time_usec: int) -> None:
+        """The rest of the period, after its control step, in this order: telemetry of the period's
+        state; the ground-station traffic drained at this loop boundary; the actuator-health monitor on
+        the period's feedback; the commander (modes, failsafes) and the missions on the period's state;
+        the services' tick hooks. What they decide (a new goal, a failsafe, a disarm) reaches the next
+        control step, one period later than the state it was decided on, as in any loop where the
+        decisions run after the actuation they steer. What it sends leaves in one datagram per station."""
+        with self.gcs.batch():
+            self._serve(time_usec)
+
+    def _serve(self, time_usec: int) -> None:
+        for name, build in self.telemetry.due(time_usec):
+            msg = build(self)
+            if msg is not None:
+                self.gcs.send_variants(msg, peer_variants(self, name, msg))
+        mode_before = self.commander.status.mode
+        self.handle_gcs()
+        if self.commander.status.mode == FlightMode.OFFBOARD and mode_before != FlightMode.OFFBOARD:
+            self._enter_offboard()
+        for msg in self._feedback_inbox:
+            self.health.on_actuator_state(msg)
+        self._feedback_inbox.clear()
+        self.commander.update(self.t, self.state)
+        self.mission.tick(self.t)
+        for hook in TICK_HOOKS:
+            hook(self)
 
     def _enter_offboard(self) -> None:
         live = self.commander.offboard_stream_alive(self.t)  # GUIDED may enter long after the last setpoint

@@ -55,6 +55,8 @@ from autopilot.transports.base import Transport, Unreachable
 from autopilot.transports.endpoints import check_gcs_endpoint, check_sim_endpoint, gcs_transport, sim_transport
 from autopilot.transports.udp import UdpTransport
 from mavlink_dialect import mavlink as ml
+from mavlink_dialect.period_costs import PeriodCosts
+from mavlink_dialect.realtime import GcOutOfTheLoop, request_realtime_priority, wait_until
 
 if TYPE_CHECKING:
     from mavlink_dialect.zenoh_bus import Buses
@@ -63,6 +65,7 @@ DEFAULT_GCS_TARGETS = [("127.0.0.1", 14550), ("127.0.0.1", 14540)]
 EXIT_STOPPED, EXIT_NO_SIMULATOR, EXIT_BAD_CONFIG, EXIT_SIM_LINK_LOST = 0, 1, 2, 3
 POLL_S = 0.1  # longest blocking wait in lockstep, so that a stop request is seen promptly
 GRACE_POLL_S = 0.02
+BUSY_SECTIONS = ("sim_input", "control", "answer", "services")  # the load of SYS_STATUS: all but waiting
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -87,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tlog", default=None, help="write the ground-station link to this .tlog")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--realtime", action="store_true", help="free-running wall-clock loop (no lockstep)")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="with --realtime: SCHED_FIFO priority N (1-99) and locked memory, where permitted")
     p.add_argument("--ndob", choices=["on", "off", "airframe"], default="airframe",
                    help="disturbance observer on/off (default: as the airframe file says)")
     p.add_argument("--home", type=float, nargs=3, metavar=("LAT", "LON", "ALT"), default=list(DEFAULT_HOME),
@@ -177,6 +182,7 @@ class Runner:
         self.lost: SimLinkLost | None = None
         self._last_stamp = -1
         self._lockstep = True
+        self.costs = PeriodCosts()  # wall time per section of the lockstep period, printed at exit
 
     def _answer(self, time_usec: int, lockstep: bool) -> None:
         self.sim.send(self.ap.actuator_message(time_usec, lockstep))
@@ -186,6 +192,10 @@ class Runner:
 
     def run_lockstep(self) -> None:
         self.sim.watch(self.ap.dt, lockstep=True, floor_s=self.silence_floor_s)
+        costs = self.costs
+        self.sim.costs = costs
+        costs.restart()
+        busy_before = 0.0
         while not self.stop:
             for msg in self.sim.receive(POLL_S):
                 if self.ap.on_sim_message(msg):
@@ -196,12 +206,19 @@ class Runner:
                         self.resent += 1
                         continue
                     self._last_stamp = stamp
-                    t0 = time.perf_counter()
-                    self.ap.tick(stamp)
-                    self._answer(stamp, lockstep=True)
+                    costs.lap("sim_input")
+                    self.ap.control(stamp)
+                    costs.lap("control")
+                    self._answer(stamp, lockstep=True)  # the simulator integrates while we serve
+                    costs.lap("answer")
+                    self.ap.serve(stamp)
+                    costs.lap("services")
+                    costs.period_done()
                     self.ticks += 1
                     if not self.ap.reproducible:
-                        self.ap.load_permille = min(1000.0, (time.perf_counter() - t0) / self.ap.dt * 1000)
+                        busy = sum(costs.totals.get(k, 0.0) for k in BUSY_SECTIONS) - busy_before
+                        busy_before += busy
+                        self.ap.load_permille = min(1000.0, busy / self.ap.dt * 1000)
 
     def run_realtime(self) -> DeadlineStats:
         self._lockstep = False
@@ -209,26 +226,33 @@ class Runner:
         self.sim.watch(period, lockstep=False, floor_s=self.silence_floor_s)
         stats = DeadlineStats(period)
         self.stats = stats  # kept on the runner: the summary survives a link loss mid-loop
+        gc_guard = GcOutOfTheLoop()  # collections only between periods with slack (mavlink_dialect/realtime.py)
         start = time.monotonic()
         k = 0
-        while not self.stop:
-            k += 1
-            deadline = start + k * period
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            woke = time.monotonic()
-            stats.record(woke - deadline)
-            for msg in self.sim.receive():
-                self.ap.on_sim_message(msg)
-            now_us = int((woke - start) * 1e6)
-            self._last_stamp = now_us
-            self.ap.tick(now_us)
-            self._answer(now_us, lockstep=False)
-            self.ticks += 1
-            if time.monotonic() - deadline > period:  # overran into the next period: skip ahead
-                stats.missed += 1
-                k = int((time.monotonic() - start) / period)
+        try:
+            while not self.stop:
+                k += 1
+                deadline = start + k * period
+                wait_until(deadline, stop=lambda: self.stop)  # absolute: no drift; the last 0.4 ms polled
+                woke = time.monotonic()
+                stats.record(woke - deadline)
+                for msg in self.sim.receive():
+                    self.ap.on_sim_message(msg)
+                now_us = int((woke - start) * 1e6)
+                self._last_stamp = now_us
+                self.ap.control(now_us)
+                self._answer(now_us, lockstep=False)  # the simulator's next period gets it soonest
+                self.ap.serve(now_us)
+                self.ticks += 1
+                late = time.monotonic() - deadline
+                if late > period:  # overran into the next period: skip ahead
+                    stats.missed += 1
+                    k = int((time.monotonic() - start) / period)
+                else:
+                    gc_guard.between_periods(period - late)
+        finally:
+            stats.gc_collections = gc_guard.collections
+            gc_guard.close()
         return stats
 
     # --- simulator link lost: a failsafe ---------------------------------------------------
@@ -383,6 +407,9 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
     rc = EXIT_STOPPED
     try:
         if args.realtime:
+            priority = request_realtime_priority(args.rt_priority)
+            if not args.quiet or args.rt_priority is not None:
+                print(f"tri-autopilot: real-time loop at {priority}", flush=True)
             runner.run_realtime()
         else:
             runner.run_lockstep()
@@ -412,6 +439,8 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
     if runner.stats is not None:
         summary += f", {runner.stats.summary()}"
     print(summary, file=sys.stderr, flush=True)
+    if runner.costs.periods:
+        print(f"tri-autopilot: {runner.costs.report()}", file=sys.stderr, flush=True)
     return rc
 
 

@@ -17,7 +17,9 @@ stopped; when the simulator ends normally (--duration: code 0) the autopilot is 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -26,6 +28,7 @@ from typing import Any
 from airframes import available_airframes
 from autopilot.timing import SIM_LOSS_GRACE_S
 
+PROFILE_ENV = "TRI_PROFILE_DIR"
 STOP_GRACE_S = 5.0
 AUTOPILOT_FAILSAFE_WAIT_S = SIM_LOSS_GRACE_S + 3.0  # the autopilot's failsafe, then a margin to exit
 AUTOPILOT_EXIT_MEANINGS = {0: "stopped", 1: "could not reach the simulator", 2: "bad arguments or configuration",
@@ -40,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", default="1", help="lockstep speed factor: 1 (default), N, or max")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--realtime", action="store_true", help="free-running wall-clock mode instead of lockstep")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="with --realtime: both processes at SCHED_FIFO priority N with locked memory, where "
+                        "permitted (said at start-up when not)")
     p.add_argument("--sim-port", type=int, default=0, help="simulator TCP port (default: ephemeral)")
     p.add_argument("--mavlink", action="append", default=None, metavar="ENDPOINT",
                    help="extra/replacement ground-station endpoint (see tri-autopilot --help)")
@@ -98,12 +104,24 @@ def autopilot_sim_endpoint(listening: str) -> str:
     return listening
 
 
+def python_module(module: str, sysid: int) -> list[str]:
+    """The command running a child module; under TRI_PROFILE_DIR, inside cProfile (one .prof per process,
+    written when it exits: how `make bench`'s per-period table and a developer find where the time goes)."""
+    profile_dir = os.environ.get(PROFILE_ENV)
+    if not profile_dir:
+        return [sys.executable, "-m", module]
+    out = os.path.join(profile_dir, f"{module.split('.')[0]}-{sysid}.prof")
+    return [sys.executable, "-m", "cProfile", "-o", out, "-m", module]
+
+
 def sim_command(args: argparse.Namespace, sysid: int | None = None, seed: int | None = None) -> list[str]:
     sysid = args.sysid if sysid is None else sysid
-    cmd = [sys.executable, "-m", "simulator.main", "--airframe", args.airframe, *sim_link_flags(args, sysid),
+    cmd = [*python_module("simulator.main", sysid), "--airframe", args.airframe, *sim_link_flags(args, sysid),
            "--seed", str(args.seed if seed is None else seed), "--speed", args.speed]
     if args.realtime:
         cmd.append("--realtime")
+    if args.rt_priority is not None:
+        cmd += ["--rt-priority", str(args.rt_priority)]
     for a, b in args.disturbance_window or []:
         cmd += ["--disturbance-window", str(a), str(b)]
     if args.initial_position:
@@ -120,7 +138,7 @@ def sim_command(args: argparse.Namespace, sysid: int | None = None, seed: int | 
 def autopilot_command(args: argparse.Namespace, sim: str, sysid: int | None = None, seed: int | None = None,
                       mavlink_port: int | None = None, zenoh: str | None = None, tlog: str | None = None) -> list[str]:
     """sim: the autopilot's --sim (autopilot_sim_endpoint of what tri-sim printed)."""
-    cmd = [sys.executable, "-m", "autopilot.main", "--airframe", args.airframe,
+    cmd = [*python_module("autopilot.main", args.sysid if sysid is None else sysid), "--airframe", args.airframe,
            "--sim", sim, "--seed", str(args.seed if seed is None else seed), "--ndob", args.ndob,
            "--mavlink-port", str(args.mavlink_port if mavlink_port is None else mavlink_port),
            "--sysid", str(args.sysid if sysid is None else sysid)]
@@ -136,6 +154,8 @@ def autopilot_command(args: argparse.Namespace, sim: str, sysid: int | None = No
         cmd += ["--tlog", tlog]
     if args.realtime:
         cmd.append("--realtime")
+    if args.rt_priority is not None:
+        cmd += ["--rt-priority", str(args.rt_priority)]
     if args.loop_rate is not None:
         cmd += ["--loop-rate", str(args.loop_rate)]
     if args.controller:
@@ -195,6 +215,29 @@ def read_sim_endpoint(proc: subprocess.Popen[str], timeout_s: float = 20.0, echo
     return wait_for_line(proc, LISTENING, timeout_s, "tri-sim", echo).split(LISTENING.strip(), 1)[1].strip()
 
 
+def start_simulator(args: argparse.Namespace) -> tuple[subprocess.Popen[str], str]:
+    """tri-sim, and the autopilot's --sim to reach it.
+
+    On TCP we bind and listen ourselves and hand the socket down (--listen-fd): the autopilot's
+    connection then waits in the socket's backlog, so both processes start at once instead of one
+    after the other (their imports take most of a start). Other links print where they listen."""
+    if args.sim_link != "tcp":
+        sim = subprocess.Popen(sim_command(args), stdout=subprocess.PIPE, text=True, bufsize=1)
+        return sim, autopilot_sim_endpoint(read_sim_endpoint(sim))
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as listener:
+        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            listener.bind(("127.0.0.1", args.sim_port))
+        except OSError as e:
+            raise RuntimeError(f"cannot listen for the simulator on 127.0.0.1:{args.sim_port}: {e}") from e
+        listener.listen(1)
+        fd = listener.fileno()
+        cmd = [*sim_command(args), "--listen-fd", str(fd)]
+        # the child holds its own copy of the socket: ours closes when this block ends
+        sim = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, bufsize=1, pass_fds=(fd,))
+        return sim, f"tcp:127.0.0.1:{listener.getsockname()[1]}"
+
+
 def pump_stdout(proc: subprocess.Popen[str]) -> None:
     """Relay a child's remaining stdout without blocking the supervisor."""
     import threading
@@ -250,11 +293,11 @@ def main(argv: list[str] | None = None) -> int:
 
         return run_fleet(args)
     signals = StopOnSignal()
-    sim = subprocess.Popen(sim_command(args), stdout=subprocess.PIPE, text=True, bufsize=1)
-    procs: list[subprocess.Popen[Any]] = [sim]
+    procs: list[subprocess.Popen[Any]] = []
     try:
-        listening = read_sim_endpoint(sim)
-        ap = subprocess.Popen(autopilot_command(args, autopilot_sim_endpoint(listening)))
+        sim, listening = start_simulator(args)
+        procs.append(sim)
+        ap = subprocess.Popen(autopilot_command(args, listening))
         procs.append(ap)
         pump_stdout(sim)
         if not args.quiet:

@@ -25,7 +25,9 @@ from autopilot.timing import SilenceWatchdog
 from autopilot.transports.base import CLOSED, GARBAGE, RESET, SILENT, LinkLost, Transport, Unreachable
 from autopilot.transports.tcp import TcpClientTransport
 from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_packer import FramePacker
 from mavlink_dialect.fast_parser import FastParser
+from mavlink_dialect.period_costs import PeriodCosts
 
 # decoded by the lean path: the batch the simulator sends every period
 HOT_MESSAGES = (mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_hil_state_quaternion_message,
@@ -47,6 +49,9 @@ class SimLinkLost(SimLinkError):
         super().__init__(reason)
         self.cause = cause
         self.reason = reason
+
+
+SPIN_S = 0.0005  # poll this long, and only while the last wait was shorter: --speed max, not 4 (1 ms periods)
 
 
 def _new_parser() -> FastParser:
@@ -72,13 +77,18 @@ class SimClient:
 
     def _setup(self, transport: Transport, watchdog: SilenceWatchdog | None) -> None:
         self.transport = transport
-        self.mav = new_mav(SIM_LINK_SYSID, SIM_LINK_COMPID)
+        self.packer = FramePacker(SIM_LINK_SYSID, SIM_LINK_COMPID)  # pymavlink's bytes, a fifth of its time
         self.parser = _new_parser()
         self.bad_frames = 0
         # period and mode are the runner's to set (watch()); until then only the start-up limit applies
         self.watchdog = watchdog or SilenceWatchdog(1.0, lockstep=True)
         self._bytes_since_tick = 0
         self._frames_since_tick = 0
+        self.costs: PeriodCosts | None = None  # the runner's, to tell waiting from decoding
+        # poll (TCP) instead of sleeping while the simulator's frames come within SPIN_S of asking (lockstep
+        # at --speed max: a 1.4x faster SIL); at real time the waits are longer and nothing is polled
+        self._spins = isinstance(transport, TcpClientTransport)
+        self._last_wait_s = SPIN_S
 
     def watch(self, period_s: float, lockstep: bool, floor_s: float | None = None) -> None:
         """Start the silence watchdog for this control period and mode (see autopilot.timing)."""
@@ -92,11 +102,19 @@ class SimClient:
         wd = self.watchdog
         wait = min(wait_s, wd.deadline - time.monotonic())
         if wait > 0.0:
-            self.transport.wait(wait)
+            started = time.perf_counter()
+            if self._spins and self._last_wait_s < SPIN_S:  # the simulator answers fast: --speed max
+                self.transport.wait(wait, SPIN_S)  # type: ignore[call-arg]
+            else:
+                self.transport.wait(wait)
+            self._last_wait_s = time.perf_counter() - started
         try:
             data = b"".join(chunk for chunk, _ in self.transport.receive())
         except LinkLost as e:
             raise SimLinkLost(e.cause, e.reason) from e
+        costs = self.costs
+        if costs is not None:
+            costs.lap("wait")
         out: list[Any] = []
         ticked = False
         if data:
@@ -114,6 +132,8 @@ class SimClient:
                 if kind == "HIL_SENSOR":
                     ticked = True
                 out.append(m)
+        if costs is not None:
+            costs.lap("decode")
         now = time.monotonic()
         if ticked:
             wd.heard(now)
@@ -135,7 +155,7 @@ class SimClient:
 
     def send(self, msg: Any) -> None:
         try:
-            self.transport.send(msg.pack(self.mav))
+            self.transport.send(self.packer.pack(msg))
         except LinkLost as e:
             raise SimLinkLost(e.cause, e.reason) from e
         self.watchdog.answered(time.monotonic())
@@ -143,7 +163,7 @@ class SimClient:
     def try_send(self, msg: Any) -> bool:
         """Send if the link still takes it (a last word to a stalled simulator); never raises."""
         try:
-            self.transport.send(msg.pack(self.mav))
+            self.transport.send(self.packer.pack(msg))
             return True
         except (LinkLost, OSError):
             return False

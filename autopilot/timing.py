@@ -42,6 +42,7 @@ class DeadlineStats:
         self.period = period_s
         self.lateness_us: list[float] = []
         self.missed = 0
+        self.gc_collections = 0  # young-generation collections done by hand between periods
 
     def record(self, lateness_s: float) -> None:
         if len(self.lateness_us) < 1_000_000:
@@ -55,7 +56,8 @@ class DeadlineStats:
 
     def summary(self) -> str:
         return (f"jitter p50 {self.percentile(0.5):.0f} us, p99 {self.percentile(0.99):.0f} us, "
-                f"max {self.percentile(1.0):.0f} us, missed deadlines {self.missed}")
+                f"max {self.percentile(1.0):.0f} us, missed deadlines {self.missed} of {len(self.lateness_us)}, "
+                f"gc collections between periods {self.gc_collections}")
 
 
 class SilenceWatchdog:

@@ -3,8 +3,9 @@
 A step here is what Autopilot.tick runs in flight minus the GCS I/O: estimator, navigator,
 feedback linearization, NDOB, allocation and the output map, on a vehicle hovering tilted at
 its setpoint (a consistent state: the NDOB sees no disturbance, the allocation is feasible).
-A second figure times the allocator alone on an infeasible request (its null-space search
-runs to its iteration limit): the worst case of a saturated step.
+A second figure times the allocator alone on an infeasible request (40 N up, more than three
+arms give: the split prioritized solve of autopilot/allocation/decoupled_prioritized.py finds it
+short and gives the optimum): the cost of a saturated step.
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def main() -> None:
     r = measure()
     print(f"control step (estimator+guidance+FL+NDOB+allocation+output, 9 inputs): "
           f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us   [budget: median <= 50 us]")
-    print(f"allocation alone on an infeasible wrench (null-space search to its limit): "
+    print(f"allocation alone on an infeasible wrench (40 N up: the prioritized optimum): "
           f"median {r['saturated_alloc_median_us']:.1f} us")
 
 

@@ -12,10 +12,13 @@ import math
 import time
 from collections.abc import Callable
 
-from airframes import load_airframe
+from airframes import available_airframes, load_airframe
 from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_packer import FramePacker
+from mavlink_dialect.fast_parser import FastParser
 from simulator.lockstep import SimLoop
 from simulator.sim_link import SimLink
+from simulator.torque_vehicle import build_vehicle
 from simulator.vehicle import Vehicle
 
 
@@ -45,9 +48,9 @@ def _moving_controls(k: int) -> list[float]:
     return c
 
 
-def bench_physics_step(steps: int = 50_000) -> tuple[float, float]:
-    af = load_airframe("tilt_tri_2dof")
-    v = Vehicle(af, seed=0, initial_position_ned=(0.0, 0.0, -1e5))  # high above ground: flying throughout
+def bench_physics_step(steps: int = 50_000, airframe: str = "tilt_tri_2dof") -> tuple[float, float]:
+    af = load_airframe(airframe)
+    v = build_vehicle(af, seed=0, initial_position_ned=(0.0, 0.0, -1e5))  # high above ground: flying throughout
     v.disturbance.switched_on = True
     dt = 1.0 / af.simulation.physics_rate_hz
     substeps = round(af.simulation.physics_rate_hz / af.autopilot.loop_rate_hz)
@@ -70,9 +73,12 @@ def bench_codec(n: int = 20_000) -> dict[str, tuple[float, float]]:
         123_456_000, 0.1, -0.2, -9.8, 0.01, 0.02, -0.03, 0.21, 0.01, 0.43, 1013.2, 0.0, 12.5, 15.0, 0x1FFF, 0
     )
     controls = mavlink.MAVLink_hil_actuator_controls_message(123_456_000, [0.5] * 16, 128, 1)
+    packer = FramePacker(1, 25)
+    lean_rx = FastParser([type(sensor), type(controls)], new_mav(1, 1))
     out = {}
     for name, msg in (("HIL_SENSOR", sensor), ("HIL_ACTUATOR_CONTROLS", controls)):
-        out[name] = _time_each(lambda m=msg: rx.parse_buffer(m.pack(tx)), n)
+        out[f"{name}, pymavlink"] = _time_each(lambda m=msg: rx.parse_buffer(m.pack(tx)), n)
+        out[f"{name}, the sim link's lean codec"] = _time_each(lambda m=msg: lean_rx.parse_buffer(packer.pack(m)), n)
     return out
 
 
@@ -114,10 +120,12 @@ def bench_period(periods: int = 5_000) -> tuple[float, float]:
 
 
 def main() -> None:
-    med, p99 = bench_physics_step()
-    print(f"physics step (1 kHz, all actuators moving): median {med:.1f} us, p99 {p99:.1f} us")
+    for af in available_airframes():
+        med, p99 = bench_physics_step(20_000, af)
+        print(f"physics step (1 kHz, all actuators moving), {af}: median {med:.1f} us, p99 {p99:.1f} us   "
+              f"[budget: median <= 20 us]")
     for name, (m, p) in bench_codec().items():
-        print(f"encode+decode {name}: median {m:.1f} us, p99 {p:.1f} us")
+        print(f"encode+decode {name}: median {m:.1f} us, p99 {p:.1f} us   [budget: <= 10 us]")
     med, p99 = bench_period()
     print(f"simulator CPU per lockstep period (4 substeps + messages, no I/O): median {med:.1f} us, p99 {p99:.1f} us")
 

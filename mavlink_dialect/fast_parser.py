@@ -21,53 +21,48 @@ SIGNATURE_LEN = 13
 
 
 class _Plan:
-    """How to turn one message type's payload into constructor arguments."""
+    """How to turn one message type's payload into the attributes of its message object: a function
+    generated once from the type's wire layout (``{"time_usec": t[0], "controls": list(t[2:18]), ...}``)."""
 
-    __slots__ = ("cls", "unpacker", "size", "slices", "plain_order")
+    __slots__ = ("cls", "unpack", "size", "fields", "constant")
 
     def __init__(self, cls: Any) -> None:
         self.cls = cls
-        self.unpacker = cls.unpacker
+        self.unpack = cls.unpacker.unpack
         self.size = cls.unpacker.size
-        lengths, orders = cls.lengths, cls.orders
-        if sum(lengths) == len(lengths):  # no arrays: only the wire order differs
-            self.plain_order: list[int] | None = list(orders)
-            self.slices: list[tuple[int, int]] = []
-        else:
-            self.plain_order = None
-            starts = [sum(lengths[:k]) for k in range(len(lengths))]
-            self.slices = [(starts[o], lengths[o]) for o in orders]
+        items, at = {}, 0
+        for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+            items[name] = f"t[{at}]" if n == 0 else f"list(t[{at}:{at + n}])"
+            at += max(n, 1)
+        body = ", ".join(f"{name!r}: {items[name]}" for name in cls.fieldnames)
+        namespace: dict[str, Any] = {}
+        exec(f"def fields(t):\n    return {{{body}}}\n", namespace)  # noqa: S102 (our own text)
+        self.fields = namespace["fields"]
+        # what pymavlink's decode sets besides the fields and the header, the same for every frame
+        self.constant = {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname,
+                         "_signed": False, "_link_id": None, "_instances": None, "_instance_field": None}
 
-    def args(self, t: tuple[Any, ...]) -> list[Any]:
-        if self.plain_order is not None:
-            return [t[k] for k in self.plain_order]
-        return [t[s] if n == 1 else list(t[s:s + n]) for s, n in self.slices]
+
+_CRC_EXTRA_BYTES = [bytes((k,)) for k in range(256)]
 
 
 def _crc(frame: bytes, plen: int, crc_extra: int) -> int:
     if mavlink.mcrf4xx is not None:
-        return int(mavlink.mcrf4xx(bytes((crc_extra,)), mavlink.mcrf4xx(frame[1:HEADER_LEN + plen], 0xFFFF)))
+        return int(mavlink.mcrf4xx(_CRC_EXTRA_BYTES[crc_extra], mavlink.mcrf4xx(frame[1:HEADER_LEN + plen], 0xFFFF)))
     c = mavlink.x25crc(frame[1:HEADER_LEN + plen])
-    c.accumulate(bytes((crc_extra,)))
+    c.accumulate(_CRC_EXTRA_BYTES[crc_extra])
     return int(c.crc)
 
 
-def _build(plan: _Plan, args: list[Any], frame: bytes) -> Any:
+def _build(plan: _Plan, payload: bytes, frame: bytes) -> Any:
     """The message object pymavlink's decode would build, without its generic per-field work."""
     cls = plan.cls
     msg = cls.__new__(cls)
     d = msg.__dict__
+    d.update(plan.constant)
     d["_header"] = mavlink.MAVLink_header(cls.id, frame[2], frame[3], frame[1], frame[4], frame[5], frame[6])
-    d["_payload"] = None
     d["_msgbuf"] = bytearray(frame)
-    d["_crc"] = None
-    d["_fieldnames"] = cls.fieldnames
-    d["_type"] = cls.msgname
-    d["_signed"] = False
-    d["_link_id"] = None
-    d["_instances"] = None
-    d["_instance_field"] = None
-    d.update(zip(cls.fieldnames, args, strict=True))
+    d.update(plan.fields(plan.unpack(payload)))
     return msg
 
 
@@ -114,7 +109,7 @@ class FastParser:
                 payload = frame[HEADER_LEN:HEADER_LEN + plen]
                 if plen < plan.size:  # MAVLink 2 trims trailing zero bytes
                     payload += bytes(plan.size - plen)
-                out.append(_build(plan, plan.args(plan.unpacker.unpack(payload[:plan.size])), frame))
+                out.append(_build(plan, payload[:plan.size], frame))
             i = j + flen
         del buf[:i]
         return out

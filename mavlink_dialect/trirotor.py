@@ -6822,22 +6822,22 @@ class MAVLink_tri_local_truth_message(MAVLink_message):
 
     id = MAVLINK_MSG_ID_TRI_LOCAL_TRUTH
     msgname = "TRI_LOCAL_TRUTH"
-    fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q"]
-    ordered_fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q"]
-    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "float", "uint8_t", "float"]
+    fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q", "rollspeed", "pitchspeed", "yawspeed"]
+    ordered_fieldnames = ["time_usec", "x", "y", "z", "vx", "vy", "vz", "on_ground", "q", "rollspeed", "pitchspeed", "yawspeed"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "float", "uint8_t", "float", "float", "float", "float"]
     fielddisplays_by_name: Dict[str, str] = {}
     fieldenums_by_name: Dict[str, str] = {}
-    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"}
-    native_format = bytearray(b"<QffffffBf")
-    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
-    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 4]
-    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 4]
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s", "rollspeed": "rad/s", "pitchspeed": "rad/s", "yawspeed": "rad/s"}
+    native_format = bytearray(b"<QffffffBffff")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 4, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 4, 0, 0, 0]
     crc_extra = 5
-    unpacker = struct.Struct("<QffffffB4f")
+    unpacker = struct.Struct("<QffffffB4ffff")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0)):
+    def __init__(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0), rollspeed: float = 0, pitchspeed: float = 0, yawspeed: float = 0):
         MAVLink_message.__init__(self, MAVLink_tri_local_truth_message.id, MAVLink_tri_local_truth_message.msgname)
         self._fieldnames = MAVLink_tri_local_truth_message.fieldnames
         self._instance_field = MAVLink_tri_local_truth_message.instance_field
@@ -6851,9 +6851,12 @@ class MAVLink_tri_local_truth_message(MAVLink_message):
         self.vz = vz
         self.on_ground = on_ground
         self.q = q
+        self.rollspeed = rollspeed
+        self.pitchspeed = pitchspeed
+        self.yawspeed = yawspeed
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.x, self.y, self.z, self.vx, self.vy, self.vz, self.on_ground, self.q[0], self.q[1], self.q[2], self.q[3]), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.x, self.y, self.z, self.vx, self.vy, self.vz, self.on_ground, self.q[0], self.q[1], self.q[2], self.q[3], self.rollspeed, self.pitchspeed, self.yawspeed), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -18339,7 +18342,7 @@ class MAVLink(object):
         m._header = MAVLink_header(msgId, incompat_flags, compat_flags, mlen, seq, srcSystem, srcComponent)
         return m
 
-    def tri_local_truth_encode(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0)) -> MAVLink_tri_local_truth_message:
+    def tri_local_truth_encode(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0), rollspeed: float = 0, pitchspeed: float = 0, yawspeed: float = 0) -> MAVLink_tri_local_truth_message:
         """
         Simulator ground truth of the vehicle's local position and velocity
         (NED, relative to the simulation origin). Sent by the
@@ -18354,11 +18357,14 @@ class MAVLink(object):
         vz                        : True Z velocity (down), NED. [m/s] (type:float)
         on_ground                 : 1 if the vehicle is in contact with the ground, 0 otherwise. (type:uint8_t)
         q                         : True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth. (type:float)
+        rollspeed                 : True body roll rate (about body x, FRD). With q, this message carries the whole ground-truth state every period; HIL_STATE_QUATERNION (integer position and velocity) then only comes every 25th period. [rad/s] (type:float)
+        pitchspeed                : True body pitch rate (about body y, FRD). [rad/s] (type:float)
+        yawspeed                  : True body yaw rate (about body z, FRD). [rad/s] (type:float)
 
         """
-        return MAVLink_tri_local_truth_message(time_usec, x, y, z, vx, vy, vz, on_ground, q)
+        return MAVLink_tri_local_truth_message(time_usec, x, y, z, vx, vy, vz, on_ground, q, rollspeed, pitchspeed, yawspeed)
 
-    def tri_local_truth_send(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0), force_mavlink1: bool = False) -> None:
+    def tri_local_truth_send(self, time_usec: int, x: float, y: float, z: float, vx: float, vy: float, vz: float, on_ground: int, q: Sequence[float] = (0, 0, 0, 0), rollspeed: float = 0, pitchspeed: float = 0, yawspeed: float = 0, force_mavlink1: bool = False) -> None:
         """
         Simulator ground truth of the vehicle's local position and velocity
         (NED, relative to the simulation origin). Sent by the
@@ -18373,9 +18379,12 @@ class MAVLink(object):
         vz                        : True Z velocity (down), NED. [m/s] (type:float)
         on_ground                 : 1 if the vehicle is in contact with the ground, 0 otherwise. (type:uint8_t)
         q                         : True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth. (type:float)
+        rollspeed                 : True body roll rate (about body x, FRD). With q, this message carries the whole ground-truth state every period; HIL_STATE_QUATERNION (integer position and velocity) then only comes every 25th period. [rad/s] (type:float)
+        pitchspeed                : True body pitch rate (about body y, FRD). [rad/s] (type:float)
+        yawspeed                  : True body yaw rate (about body z, FRD). [rad/s] (type:float)
 
         """
-        self.send(self.tri_local_truth_encode(time_usec, x, y, z, vx, vy, vz, on_ground, q), force_mavlink1=force_mavlink1)
+        self.send(self.tri_local_truth_encode(time_usec, x, y, z, vx, vy, vz, on_ground, q, rollspeed, pitchspeed, yawspeed), force_mavlink1=force_mavlink1)
 
     def tri_actuator_state_encode(self, time_usec: int, rotor_speed_cmd: Sequence[float], rotor_speed: Sequence[float], thrust_cmd: Sequence[float], thrust: Sequence[float], tilt_a_cmd: Sequence[float], tilt_a: Sequence[float], tilt_b_cmd: Sequence[float], tilt_b: Sequence[float], motor_torque_cmd: Sequence[float]) -> MAVLink_tri_actuator_state_message:
         """

@@ -89,6 +89,9 @@
       <field type="uint8_t" name="on_ground">1 if the vehicle is in contact with the ground, 0 otherwise.</field>
       <extensions/>
       <field type="float[4]" name="q">True attitude quaternion (w, x, y, z), body FRD to NED. The autopilot relays this message to ground stations (stream TRI_LOCAL_TRUTH), so the estimate (LOCAL_POSITION_NED, ATTITUDE, ODOMETRY) can be compared with the truth.</field>
+      <field type="float" name="rollspeed" units="rad/s">True body roll rate (about body x, FRD). With q, this message carries the whole ground-truth state every period; HIL_STATE_QUATERNION (integer position and velocity) then only comes every 25th period.</field>
+      <field type="float" name="pitchspeed" units="rad/s">True body pitch rate (about body y, FRD).</field>
+      <field type="float" name="yawspeed" units="rad/s">True body yaw rate (about body z, FRD).</field>
     </message>
     <message id="23001" name="TRI_ACTUATOR_STATE">
       <description>Per-arm actuator state, commanded versus measured. Index i of every array is arm/rotor i. Entries for joints the airframe does not have are NaN.</description>

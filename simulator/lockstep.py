@@ -28,12 +28,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.period_costs import PeriodCosts
+from mavlink_dialect.realtime import GcOutOfTheLoop, wait_until
 from simulator import messages
 from simulator.faults import apply_fault
 from simulator.sim_link import SimLink
 from simulator.vehicle import Vehicle
 
 POLL_S = 0.2  # longest blocking wait, so that a stop request is seen promptly
+SPIN_S = 0.001  # at --speed max the answer is polled for this long before sleeping (a 1.4x faster SIL)
 REANCHOR_S = 0.5
 ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 
@@ -98,6 +101,8 @@ class SimLoop:
         self.sleep = sleep
         self.t_us = 0
         self.stats = RunStats()
+        self.costs = PeriodCosts()  # wall time per section of the lockstep period (printed at exit)
+        link.costs = self.costs
         self.stop_requested = False
         self._pending_faults: list[Any] = []
         self._anchor = 0.0  # wall time of sim time 0 under the current pacing
@@ -124,6 +129,7 @@ class SimLoop:
         return False
 
     def _on_connected(self, waiting_since: float) -> None:
+        self.costs.restart()
         now = self.clock()
         if self._run_start is None:
             self._run_start = now
@@ -162,21 +168,20 @@ class SimLoop:
         v = self.vehicle
         v.time_s = t * 1e-6  # sim time is the µs counter; no float drift over long runs
         r = v.snapshot()
-        pack = self.link.pack
-        frames = [
-            pack(messages.local_truth(t, r)),
-            pack(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned)),
-            pack(messages.actuator_state(t, r)),
-        ]
+        out = [messages.local_truth(t, r), messages.actuator_state(t, r)]
         imu, fix = v.sensors.sample(t, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         if (t // self.period_us) % messages.SLOW_DIVIDER == 0:
             rtf = self._real_time_factor()
-            frames.append(pack(messages.sim_status(t, v.faults_active, r.disturbance_active, r.disturbance, rtf)))
+            out.append(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned))
+            out.append(messages.sim_status(t, v.faults_active, r.disturbance_active, r.disturbance, rtf))
         if fix is not None:  # at the model's GPS rate (with simulation.sensors), else every SLOW_DIVIDER-th
-            frames.append(pack(messages.hil_gps(t, fix)))
-        tick = pack(messages.hil_sensor(t, imu))
-        frames.append(tick)
-        return frames, tick
+            out.append(messages.hil_gps(t, fix))
+        out.append(messages.hil_sensor(t, imu))
+        self.costs.lap("sensors")
+        pack = self.link.pack
+        frames = [pack(m) for m in out]
+        self.costs.lap("encode")
+        return frames, frames[-1]
 
     def _integrate_period(self) -> None:
         v = self.vehicle
@@ -185,6 +190,8 @@ class SimLoop:
             v.step(dt)
         self.t_us += self.period_us
         self.stats.periods += 1
+        self.costs.lap("physics")
+        self.costs.period_done()
 
     def _sleep_until(self, wall: float) -> None:
         while not self.stop_requested:
@@ -208,6 +215,7 @@ class SimLoop:
 
     def _apply_controls(self, m: Any) -> None:
         self.vehicle.apply_controls(m.controls, bool(m.mode & ARMED))
+        self.costs.lap("controls")
 
     # --- lockstep ----------------------------------------------------------------------------
 
@@ -233,6 +241,8 @@ class SimLoop:
         return answer
 
     def _run_lockstep(self) -> None:
+        if self.speed is None:
+            self.link.spin(SPIN_S)
         while not self._done():
             if not self.link.connected:
                 if not self._await_peer():
@@ -243,9 +253,11 @@ class SimLoop:
                 self._sleep_until(self._anchor + self.sim_time_s / self.speed)
                 if self.stop_requested:
                     return
+            self.costs.lap("pace")
             frames, tick = self._batch()
             if not self.link.send_frames(frames):
                 continue
+            self.costs.lap("send")
             answer = self._await_answer(tick)
             if answer is None:
                 continue
@@ -255,6 +267,13 @@ class SimLoop:
     # --- free-running real time --------------------------------------------------------------
 
     def _run_realtime(self) -> None:
+        gc_guard = GcOutOfTheLoop()  # collections only between periods with slack (mavlink_dialect/realtime.py)
+        try:
+            self._realtime_periods(gc_guard)
+        finally:
+            gc_guard.close()
+
+    def _realtime_periods(self, gc_guard: GcOutOfTheLoop) -> None:
         period_s = self.period_us * 1e-6
         latest = None
         while not self._done():
@@ -271,7 +290,7 @@ class SimLoop:
                     self._anchor += late
                     deadline += late
             else:
-                self._sleep_until(deadline)
+                wait_until(deadline, self.clock, self.sleep, lambda: self.stop_requested, POLL_S)
             self._apply_pending_faults()
             frames, _ = self._batch()
             if not self.link.send_frames(frames):
@@ -280,6 +299,7 @@ class SimLoop:
             fresh = None
             while not self.stop_requested:
                 remaining = next_deadline - self.clock()
+                gc_guard.between_periods(remaining)  # while waiting for the answer, if there is time
                 msgs = self.link.receive(min(POLL_S, max(0.0, remaining)))
                 if msgs is None:
                     break
@@ -321,5 +341,6 @@ class SimLoop:
             f"stale actuator frames {s.stale_actuator_frames}, deadline misses {s.deadline_misses}, {held}"
             f"bad frames {self.link.bad_frames}, resends {s.resends}, "
             f"non-finite controls {self.vehicle.nonfinite_commands}, "
-            f"faults applied {s.faults_applied} rejected {s.faults_rejected}"
+            f"faults applied {s.faults_applied} rejected {s.faults_rejected}\n"
+            f"tri-sim: {self.costs.report()}"
         )

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from types import FrameType
 
 from airframes import AirframeError, available_airframes, load_airframe, with_loop_rate
+from mavlink_dialect.realtime import request_realtime_priority
 from simulator.lockstep import SimLoop, timing_from_airframe
 from simulator.rigid_body import quat_from_euler
 from simulator.sim_link import Log, SimLink, SimTransport, TcpServerTransport, write_port_file
@@ -59,6 +60,11 @@ def _finite(text: str) -> float:
     return v
 
 
+def _vec3(values: Sequence[float] | None) -> tuple[float, float, float]:
+    x, y, z = values if values else (0.0, 0.0, 0.0)
+    return (float(x), float(y), float(z))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tri-sim", description="Physics simulator for tilting tri-rotors (SIL).")
     p.add_argument("--airframe", default="tilt_tri_2dof",
@@ -67,12 +73,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=4560, help="TCP port; 0 = ephemeral")
     p.add_argument("--port-file", help="write the listening port number to this file (TCP)")
+    p.add_argument("--listen-fd", type=int, default=None, metavar="FD",
+                   help="serve the TCP socket already listening on this inherited descriptor (tri-sil binds "
+                        "it, so the autopilot can start and connect while we start)")
     p.add_argument("--link", default=None, metavar="ENDPOINT",
                    help="tcp:HOST:PORT (as --host/--port) or zenoh:SPEC (the sim link on the zenoh bus)")
     p.add_argument("--sysid", type=int, default=1,
                    help="the vehicle's system id: the sim link's keys on the bus, tri/<sysid>/sim (default 1)")
     p.add_argument("--speed", type=_speed, default=1.0, help="lockstep pacing: 1 (real time), N, or max")
     p.add_argument("--realtime", action="store_true", help="free-running on the wall clock, no lockstep")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="with --realtime: SCHED_FIFO priority N (1-99) and locked memory, where permitted")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--initial-position",
@@ -112,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def open_transport(args: argparse.Namespace, log: Log) -> SimTransport:
     """The sim link's transport from --link (or --host / --port); ValueError / OSError say why not."""
+    if args.listen_fd is not None:
+        try:
+            return TcpServerTransport.from_listening_fd(args.listen_fd, log)
+        except OSError as e:
+            raise OSError(f"--listen-fd {args.listen_fd}: not a listening TCP socket ({e})") from e
     spec = args.link or f"tcp:{args.host}:{args.port}"
     kind, _, rest = spec.partition(":")
     if kind == "zenoh":
@@ -157,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.initial_position or args.initial_attitude or args.initial_velocity or args.initial_rates:
             vehicle.reset(tuple(args.initial_position) if args.initial_position else None,
                           quat_from_euler(*args.initial_attitude) if args.initial_attitude else (1.0, 0.0, 0.0, 0.0),
-                          tuple(args.initial_velocity or (0.0, 0.0, 0.0)), tuple(args.initial_rates or (0.0, 0.0, 0.0)))
+                          _vec3(args.initial_velocity), _vec3(args.initial_rates))
         if args.air_start:
             vehicle.set_rotor_speeds(vehicle.weight_carrying_speeds())
     except (AirframeError, ValueError) as e:
@@ -206,6 +222,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{'real time' if args.realtime else 'lockstep'}"
             + ("" if args.realtime else f", speed {'max' if args.speed is None else args.speed}")
         )
+        if args.realtime:
+            priority = request_realtime_priority(args.rt_priority)
+            if args.rt_priority is not None:
+                print(f"tri-sim: real-time loop at {priority}", file=sys.stderr, flush=True)
         loop.run()
     finally:
         link.close()

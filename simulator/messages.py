@@ -2,11 +2,13 @@
 
 One control period's batch, in this order (the autopilot relies on it):
 
-1. TRI_LOCAL_TRUTH        every period
-2. HIL_STATE_QUATERNION   every period (truth)
-3. TRI_ACTUATOR_STATE     every period
-4. TRI_SIM_STATUS         every ``SLOW_DIVIDER``-th period (period 0 included)
-5. HIL_GPS                every ``SLOW_DIVIDER``-th period, fix_type 3
+1. TRI_LOCAL_TRUTH        every period: the whole truth (position, velocity, attitude, rates, contact)
+2. TRI_ACTUATOR_STATE     every period
+3. HIL_STATE_QUATERNION   every ``SLOW_DIVIDER``-th period (period 0 included): the standard truth message,
+                          for tools that read it; the autopilot's truth estimator reads TRI_LOCAL_TRUTH
+                          (one frame a period fewer on the lockstep's critical path: README, Performance)
+4. TRI_SIM_STATUS         every ``SLOW_DIVIDER``-th period
+5. HIL_GPS                at the GPS model's rate (10 Hz), else every ``SLOW_DIVIDER``-th period
 6. HIL_SENSOR             every period, last: the tick the autopilot answers
 
 All carry the same time_usec (sim time, µs, 0 at start). Units are MAVLink's: see each
@@ -42,6 +44,8 @@ FAULT_BITS = {
 
 
 def _arr3(values: tuple[float, ...]) -> list[float]:
+    if len(values) == 3:  # every packaged airframe: three arms
+        return list(values)
     out = list(values[:3])
     return out + [NAN] * (3 - len(out))
 
@@ -67,8 +71,9 @@ def _i32(x: float) -> int:
 
 def local_truth(t_us: int, r: VehicleRecord) -> Any:
     """TRI_LOCAL_TRUTH: NED position (m) and velocity (m/s) from the origin, on_ground 0/1, the
-    attitude quaternion (w, x, y, z)."""
-    return mavlink.MAVLink_tri_local_truth_message(t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q))
+    attitude quaternion (w, x, y, z), the body rates (rad/s, FRD)."""
+    return mavlink.MAVLink_tri_local_truth_message(t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q),
+                                                   *r.omega_frd)
 
 
 def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Any:

@@ -111,29 +111,53 @@ class RotorBody:
 
     def derivative(self, q: Sequence[float], h: Sequence[float], lam: Sequence[float], torques: Sequence[float],
                    f_extra: Vec3, m_extra: Vec3) -> tuple[Vec3, Quat, Vec3, list[float], Vec3, list[float]]:
-        """(v' minus a_world, q', H', L', omega, w) at this state (position-free)."""
-        om, w = self._rates(h, lam)
-        (fx, fy, fz), (mx, my, mz) = self.force_moment(w)
-        dpl = self.d_p
+        """(v' minus a_world, q', H', L', omega, w) at this state (position-free). The pieces of _rates and
+        force_moment written out in one pass over the rotors: four of these make an RK4 step, 4 kHz of them."""
+        sx, sy, sz = h
+        d = self.d
+        for li, (dx, dy, dz) in zip(lam, d, strict=False):
+            sx -= li * dx
+            sy -= li * dy
+            sz -= li * dz
+        a, b, c = self._jb_inv
+        ox = a[0] * sx + a[1] * sy + a[2] * sz
+        oy = b[0] * sx + b[1] * sy + b[2] * sz
+        oz = c[0] * sx + c[1] * sy + c[2] * sz
+        jp, dpl, k = self.j_p, self.d_p, self.k_f
         dr = self.damping
-        nx = mx - dr[0] * om[0] + m_extra[0]
-        ny = my - dr[1] * om[1] + m_extra[1]
-        nz = mz - dr[2] * om[2] + m_extra[2]
-        for wi, (dx, dy, dz) in zip(w, self.d, strict=True):
+        fx = fy = fz = mx = my = mz = 0.0
+        nx = -dr[0] * ox + m_extra[0]
+        ny = -dr[1] * oy + m_extra[1]
+        nz = -dr[2] * oz + m_extra[2]
+        w = []
+        dlam = []
+        for li, (dx, dy, dz), (rx, ry, rz), u in zip(lam, d, self.r, torques, strict=False):
+            wi = li / jp - (dx * ox + dy * oy + dz * oz)
+            w.append(wi)
+            dlam.append(u - dpl * wi)
+            t = k * wi * abs(wi)
+            f1, f2, f3 = t * dx, t * dy, t * dz
+            fx += f1
+            fy += f2
+            fz += f3
+            mx += ry * f3 - rz * f2
+            my += rz * f1 - rx * f3
+            mz += rx * f2 - ry * f1
             nx -= dpl * wi * dx
             ny -= dpl * wi * dy
             nz -= dpl * wi * dz
+        nx += mx
+        ny += my
+        nz += mz
         hx, hy, hz = h
-        dh = (nx - (om[1] * hz - om[2] * hy), ny - (om[2] * hx - om[0] * hz), nz - (om[0] * hy - om[1] * hx))
-        dlam = [u - dpl * wi for u, wi in zip(torques, w, strict=True)]
+        dh = (nx - (oy * hz - oz * hy), ny - (oz * hx - ox * hz), nz - (ox * hy - oy * hx))
         im = 1.0 / self.mass
         qw, qx, qy, qz = q
-        f_body = ((fx + f_extra[0]) * im, (fy + f_extra[1]) * im, (fz + f_extra[2]) * im)
-        a = rotate_body_to_ned((qw, qx, qy, qz), f_body)
-        ox, oy, oz = om
+        acc = rotate_body_to_ned((qw, qx, qy, qz), ((fx + f_extra[0]) * im, (fy + f_extra[1]) * im,
+                                                     (fz + f_extra[2]) * im))
         dq = (0.5 * (-qx * ox - qy * oy - qz * oz), 0.5 * (qw * ox + qy * oz - qz * oy),
               0.5 * (qw * oy - qx * oz + qz * ox), 0.5 * (qw * oz + qx * oy - qy * ox))
-        return a, dq, dh, dlam, om, w
+        return acc, dq, dh, dlam, (ox, oy, oz), w
 
     # --- integration -----------------------------------------------------------------------
 
@@ -155,25 +179,23 @@ class RotorBody:
         h0, l0 = self._momenta()
         q0 = self.q
         v0 = (self.vx, self.vy, self.vz)
-        n = self.n
+        hdt = 0.5 * dt
+        awx, awy, awz = a_world
 
         def add(base: Sequence[float], k: Sequence[float], s: float) -> list[float]:
-            return [b + s * x for b, x in zip(base, k, strict=True)]
+            return [b + s * x for b, x in zip(base, k, strict=False)]  # (lengths fixed at construction)
 
         a1, dq1, dh1, dl1, _, _ = self.derivative(q0, h0, l0, torques, f_extra, m_extra)
         v1 = v0
-        qs = add(q0, dq1, 0.5 * dt)
-        a2, dq2, dh2, dl2, _, _ = self.derivative(qs, add(h0, dh1, 0.5 * dt), add(l0, dl1, 0.5 * dt), torques,
+        a2, dq2, dh2, dl2, _, _ = self.derivative(add(q0, dq1, hdt), add(h0, dh1, hdt), add(l0, dl1, hdt), torques,
                                                   f_extra, m_extra)
-        v2 = add(v0, [a1[i] + a_world[i] for i in range(3)], 0.5 * dt)
-        qs = add(q0, dq2, 0.5 * dt)
-        a3, dq3, dh3, dl3, _, _ = self.derivative(qs, add(h0, dh2, 0.5 * dt), add(l0, dl2, 0.5 * dt), torques,
+        v2 = (v0[0] + hdt * (a1[0] + awx), v0[1] + hdt * (a1[1] + awy), v0[2] + hdt * (a1[2] + awz))
+        a3, dq3, dh3, dl3, _, _ = self.derivative(add(q0, dq2, hdt), add(h0, dh2, hdt), add(l0, dl2, hdt), torques,
                                                   f_extra, m_extra)
-        v3 = add(v0, [a2[i] + a_world[i] for i in range(3)], 0.5 * dt)
-        qs = add(q0, dq3, dt)
-        a4, dq4, dh4, dl4, _, _ = self.derivative(qs, add(h0, dh3, dt), add(l0, dl3, dt), torques,
+        v3 = (v0[0] + hdt * (a2[0] + awx), v0[1] + hdt * (a2[1] + awy), v0[2] + hdt * (a2[2] + awz))
+        a4, dq4, dh4, dl4, _, _ = self.derivative(add(q0, dq3, dt), add(h0, dh3, dt), add(l0, dl3, dt), torques,
                                                   f_extra, m_extra)
-        v4 = add(v0, [a3[i] + a_world[i] for i in range(3)], dt)
+        v4 = (v0[0] + dt * (a3[0] + awx), v0[1] + dt * (a3[1] + awy), v0[2] + dt * (a3[2] + awz))
         s = dt / 6.0
         self.px += s * (v1[0] + 2.0 * (v2[0] + v3[0]) + v4[0])
         self.py += s * (v1[1] + 2.0 * (v2[1] + v3[1]) + v4[1])
@@ -187,7 +209,7 @@ class RotorBody:
             norm = -norm
         self.qw, self.qx, self.qy, self.qz = qw * norm, qx * norm, qy * norm, qz * norm
         h = [h0[i] + s * (dh1[i] + 2.0 * (dh2[i] + dh3[i]) + dh4[i]) for i in range(3)]
-        lam = [l0[i] + s * (dl1[i] + 2.0 * (dl2[i] + dl3[i]) + dl4[i]) for i in range(n)]
+        lam = [l0[i] + s * (dl1[i] + 2.0 * (dl2[i] + dl3[i]) + dl4[i]) for i in range(self.n)]
         om, w = self._rates(h, lam)
         self.wx, self.wy, self.wz = om
         self.rotor_speed[:] = w

@@ -13,11 +13,15 @@ import os
 import select
 import socket
 from collections.abc import Callable, Sequence
+from time import perf_counter
 from typing import Any, Protocol
 
 from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_packer import FramePacker
 from mavlink_dialect.fast_parser import FastParser
+from mavlink_dialect.period_costs import PeriodCosts
 
+RECV_BYTES = 65536
 SIM_SYSTEM_ID = 1
 SIM_COMPONENT_ID = 25
 
@@ -48,15 +52,29 @@ class SimTransport(Protocol):
 class TcpServerTransport:
     """Listens on host:port (0 = ephemeral) and serves one peer at a time, as PX4's TCP 4560."""
 
-    def __init__(self, host: str, port: int, log: Log) -> None:
+    def __init__(self, host: str, port: int, log: Log, listener: socket.socket | None = None) -> None:
         self._log = log
-        self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._listener.bind((host, port))
-        self._listener.listen(1)
+        if listener is None:
+            listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            listener.bind((host, port))
+            listener.listen(1)
+        self._listener = listener
         self.host, self.port = self._listener.getsockname()[:2]
         self.description = f"tcp:{self.host}:{self.port}"
         self._peer: socket.socket | None = None
+        # recv polls this long, yielding the core between polls, before it sleeps: waking from a sleep
+        # costs some 40-90 µs on each side of a period's round trip (lockstep at --speed max sets it)
+        self.spin_s = 0.0
+
+    @classmethod
+    def from_listening_fd(cls, fd: int, log: Log) -> TcpServerTransport:
+        """Serve a socket our parent bound and put in the listening state (tri-sil's parallel start)."""
+        listener = socket.socket(fileno=fd)
+        if listener.type != socket.SOCK_STREAM or not listener.getsockopt(socket.SOL_SOCKET, socket.SO_ACCEPTCONN):
+            listener.detach()
+            raise OSError("expected a listening TCP socket")
+        return cls("", 0, log, listener)
 
     @property
     def connected(self) -> bool:
@@ -104,13 +122,17 @@ class TcpServerTransport:
         peer = self._peer
         if peer is None:
             return None
+        if self.spin_s > 0.0:
+            end = perf_counter() + min(self.spin_s, timeout_s)
+            while not select.select([peer], [], [], 0.0)[0] and perf_counter() < end:
+                os.sched_yield()  # a process that shares our core (the ground station, the autopilot) runs
         ready, _, _ = select.select([peer, self._listener], [], [], max(0.0, timeout_s))
         if self._listener in ready:
             self._refuse_extra_peers()
         if peer not in ready:
             return b""
         try:
-            data = peer.recv(65536)
+            data = peer.recv(RECV_BYTES)
         except OSError as e:
             self._drop(str(e) or type(e).__name__)
             return None
@@ -138,10 +160,11 @@ class SimLink:
 
     def __init__(self, transport: SimTransport) -> None:
         self.transport = transport
-        self._tx = new_mav(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+        self._tx = FramePacker(SIM_SYSTEM_ID, SIM_COMPONENT_ID)  # pymavlink's bytes, a fifth of its time
         self._rx = _new_parser()
         self.bad_frames = 0
         self.frames_received = 0
+        self.costs: PeriodCosts | None = None  # the loop's, to tell waiting from decoding
 
     @property
     def connected(self) -> bool:
@@ -155,8 +178,13 @@ class SimLink:
             self._rx = _new_parser()
         return ok
 
+    def spin(self, spin_s: float) -> None:
+        """Poll for up to spin_s before sleeping in receive, where the transport can (TCP)."""
+        if hasattr(self.transport, "spin_s"):
+            self.transport.spin_s = spin_s
+
     def pack(self, msg: Any) -> bytes:
-        return bytes(msg.pack(self._tx))
+        return self._tx.pack(msg)
 
     def send_frames(self, frames: Sequence[bytes]) -> bool:
         return self.transport.send(b"".join(frames))
@@ -168,12 +196,17 @@ class SimLink:
         UNKNOWN pseudo-messages: they are counted and dropped here.
         """
         data = self.transport.recv(timeout_s)
+        costs = self.costs
+        if costs is not None:
+            costs.lap("wait")
         if data is None:
             return None
         if not data:
             return []
         try:
             msgs = self._rx.parse_buffer(data) or []
+            if costs is not None:
+                costs.lap("decode")
         except Exception:  # the parser must never take the loop down; resynchronise from scratch
             self.bad_frames += 1
             self._rx = _new_parser()

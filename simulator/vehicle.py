@@ -102,6 +102,8 @@ class Vehicle:
         servo = airframe.servo or NO_SERVO  # no joints: every slot stays at 0 rad
         self.servos = ServoBank(servo, MAX_FAST_JOINTS * self.n_arms, self.physics_dt, active)
         self._has_joint = tuple(s in active for s in range(MAX_FAST_JOINTS * self.n_arms))
+        self._joint_slots = tuple(tuple(2 * i + j if self._has_joint[2 * i + j] else None for i in range(self.n_arms))
+                                  for j in range(2))
 
         self._motor_channels: list[tuple[int, int]] = []  # (channel, motor)
         self._servo_channels: list[tuple[int, int]] = []  # (channel, servo slot)
@@ -284,10 +286,11 @@ class Vehicle:
         kin = self.kinematics
         n = self.n_arms
         cmd = tuple(self.motors.setpoint)
-        ang, sp, has = self.servos.angle, self.servos.setpoint, self._has_joint
+        ang, sp = self.servos.angle, self.servos.setpoint
+        slots = self._joint_slots  # per joint j, the servo slot of each arm's j-th joint, or None
 
         def joint(values: list[float], j: int) -> tuple[float, ...]:
-            return tuple(values[2 * i + j] if has[2 * i + j] else NAN for i in range(n))
+            return tuple(NAN if k is None else values[k] for k in slots[j])
 
         return {
             "rotor_speed_cmd": cmd,

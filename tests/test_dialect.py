@@ -186,7 +186,8 @@ def test_regeneration_is_byte_identical(tmp_path):
 
 SAMPLES = {
     "TRI_LOCAL_TRUTH": dict(time_usec=1_234_567_890_123, x=1.5, y=-2.25, z=-10.125,
-                            vx=0.1, vy=-0.2, vz=0.3, on_ground=1, q=[0.5, -0.5, 0.5, 0.5]),
+                            vx=0.1, vy=-0.2, vz=0.3, on_ground=1, q=[0.5, -0.5, 0.5, 0.5],
+                            rollspeed=0.25, pitchspeed=-0.5, yawspeed=1.0),
     "TRI_ACTUATOR_STATE": dict(
         time_usec=2**40 + 7,
         rotor_speed_cmd=[700.0, 710.5, 720.25], rotor_speed=[699.9, 710.0, 721.0],

@@ -288,3 +288,34 @@ def test_sil_answers_every_command_sent_between_garbage_datagrams():
         assert status.errors_count1 - refused_before == nan
         assert any("refused" in s and "non-finite" in s for s in gs.statustexts), gs.statustexts
         assert sil.alive()
+
+
+def test_a_batch_leaves_as_whole_frame_datagrams_in_order() -> None:
+    """GcsLink.batch (the autopilot's serve step): the frames for one station share datagrams of whole
+    frames, at most MAX_DATAGRAM bytes, in the order sent; outside a batch each frame is its own datagram."""
+    from autopilot.transports.udp import MAX_DATAGRAM
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as station:
+        station.bind(("127.0.0.1", 0))
+        station.settimeout(2.0)
+        udp = UdpTransport(("127.0.0.1", 0), [station.getsockname()])
+        link = GcsLink([udp])
+        texts = [f"batched {k:03d} " + "x" * 30 for k in range(60)]
+        with link.batch():
+            for k, t in enumerate(texts):
+                link.send(ml.MAVLink_statustext_message(6, t.encode(), 0, 0))
+                if k == 9:
+                    assert udp.datagrams_sent == 0  # under MAX_DATAGRAM nothing leaves before the end
+        link.send(ml.MAVLink_statustext_message(6, b"alone", 0, 0))
+        datagrams = []
+        while len(datagrams) < udp.datagrams_sent:
+            datagrams.append(station.recv(65535))
+        udp.close()
+    assert 1 < len(datagrams) < 60 and all(len(d) <= MAX_DATAGRAM for d in datagrams)
+    got = []
+    for d in datagrams:
+        parser = new_mav(255, 190)  # each datagram parsed on its own, as a ground station does
+        msgs = parser.parse_buffer(d) or []
+        assert parser.buf_len() == 0 and all(m.get_type() == "STATUSTEXT" for m in msgs)
+        got.append([m.text for m in msgs])
+    assert [t for group in got[:-1] for t in group] == texts and got[-1] == ["alone"]

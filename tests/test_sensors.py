@@ -319,13 +319,10 @@ def proposed_batch(loop: object) -> tuple[list[bytes], bytes]:
     v.time_s = t * 1e-6
     r = v.snapshot()
     pack = loop.link.pack  # type: ignore[attr-defined]
-    frames = [
-        pack(messages.local_truth(t, r)),
-        pack(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned)),
-        pack(messages.actuator_state(t, r)),
-    ]
+    frames = [pack(messages.local_truth(t, r)), pack(messages.actuator_state(t, r))]
     imu, fix = v.sensors.sample(t, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
     if (t // loop.period_us) % messages.SLOW_DIVIDER == 0:  # type: ignore[attr-defined]
+        frames.append(pack(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned)))
         frames.append(pack(messages.sim_status(t, v.faults_active, r.disturbance_active, r.disturbance, 0.0)))
     if fix is not None:
         frames.append(pack(hil_gps(t, fix)))

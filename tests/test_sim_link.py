@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import random
 import re
 import select
@@ -20,8 +21,8 @@ import pytest
 from mavlink_dialect import mavlink, new_mav
 
 PERIOD_US = 4000
-EVERY_PERIOD = ["TRI_LOCAL_TRUTH", "HIL_STATE_QUATERNION", "TRI_ACTUATOR_STATE"]
-SLOW = ["TRI_SIM_STATUS", "HIL_GPS"]
+EVERY_PERIOD = ["TRI_LOCAL_TRUTH", "TRI_ACTUATOR_STATE"]
+SLOW = ["HIL_STATE_QUATERNION", "TRI_SIM_STATUS", "HIL_GPS"]
 
 
 @contextmanager
@@ -121,8 +122,9 @@ def test_lockstep_timestamps_order_and_contents() -> None:
             assert by["TRI_LOCAL_TRUTH"].on_ground == 1
             assert by["HIL_SENSOR"].fields_updated == 0x1FFF
             assert by["HIL_SENSOR"].zacc == pytest.approx(-9.81, abs=0.2)
-            assert by["HIL_STATE_QUATERNION"].zacc == pytest.approx(-1000, abs=2)
+            assert list(by["TRI_LOCAL_TRUTH"].q) == [1.0, 0.0, 0.0, 0.0] and by["TRI_LOCAL_TRUTH"].yawspeed == 0.0
             if k % 25 == 0:
+                assert by["HIL_STATE_QUATERNION"].zacc == pytest.approx(-1000, abs=2)
                 assert by["HIL_GPS"].fix_type == 3
                 # the airframe's u-blox model: 0.5 m (1 sigma) of noise, 1e-7 deg of latitude is 1.1 cm;
                 # eph says so (cm)
@@ -321,3 +323,29 @@ def test_realtime_mode_runs_on_the_wall_clock() -> None:
         ap.close()
         err = stop(proc)
         assert "deadline misses" in err and "periods on held controls" in err
+
+
+def test_listen_fd_serves_an_inherited_socket_and_refuses_anything_else() -> None:
+    """tri-sil binds the sim link's socket and hands it down (--listen-fd) so both processes start at once:
+    tri-sim serves the inherited listening socket; a descriptor that is not one is refused, code 2."""
+    for fd_kind in ("closed", "not a socket"):
+        with open(os.devnull) as f:
+            fd = f.fileno() if fd_kind == "not a socket" else 1000
+            proc = subprocess.run([sys.executable, "-m", "simulator.main", "--listen-fd", str(fd), "--speed", "max"],
+                                  capture_output=True, text=True, timeout=30, pass_fds=(f.fileno(),))
+        assert proc.returncode == 2 and "not a listening TCP socket" in proc.stderr, (fd_kind, proc.stderr)
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen(1)
+        port = listener.getsockname()[1]
+        proc = subprocess.Popen([sys.executable, "-m", "simulator.main", "--listen-fd", str(listener.fileno()),
+                                 "--speed", "max"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                pass_fds=(listener.fileno(),))
+    try:  # our copy is closed: the connection is the child's to accept
+        ap = FakeAutopilot(port)
+        names = [m.get_type() for m in ap.read_batch()]
+        assert names[-1] == "HIL_SENSOR" and proc.stdout is not None
+        assert proc.stdout.readline().strip() == f"tri-sim: listening on tcp:127.0.0.1:{port}"
+        ap.close()
+    finally:
+        stop(proc)

@@ -108,10 +108,13 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
 
 def sample_trajectory(seed: int, sim_link: str, log_path) -> tuple[float, dict[int, tuple]]:
     """Take off and hold; per-tick (position, attitude) keyed by vehicle time in ms (as in
-    test_sil_flight.py), with the sim link over sim_link."""
+    test_sil_flight.py), with the sim link over sim_link. On the truth: the two runs are aligned on the
+    take-off tick, which a ground station on the wall clock cannot hit twice at --speed max, and an EKF
+    that started to fly a tick earlier or later has filtered other noise by then."""
     rec = FlightRecord()
     with open(log_path, "w") as log, \
-            SilSession(speed="max", seed=seed, extra_args=["--sim-link", sim_link], log=log) as (sil, gs):
+            SilSession(speed="max", seed=seed, extra_args=["--sim-link", sim_link], log=log,
+                       estimator="ground_truth") as (sil, gs):
         gs.listeners.append(rec.on_message)
         gs.wait_heartbeat()
         for name in ("LOCAL_POSITION_NED", "ATTITUDE"):  # every tick, so samples line up exactly

@@ -14,6 +14,11 @@
    axes given up are reported. An answer within 1e-3 m/s^2 of the request is polished to exact (a
    minimum-norm correction, then a few null-space steps). While the allocation stays saturated the
    search of step 3 gets 8 steps, not ``max_iterations``: it would mostly run to its stall again.
+   With every arm live and free (paper 000's own structure, weak motors included) the problem splits
+   into Z, L, M over the c_0 components and X, Y, N over the tilt components (DecoupledPrioritized):
+   that split solve runs before step 3 and, for a request it finds cannot be met, is the answer
+   (the exact prioritized optimum, ~10x faster than steps 3-4; benchmarks/bench_allocation.py);
+   what it may meet goes through steps 3-4 as above, step 4 being the split solve with a tie-break.
 The angles of a zero thrust vector are undefined, so an arm below ``low_thrust_N`` counts as
 infeasible too: the null-space search first tries to lift it (on this airframe "every arm
 pushes outward" is a null-space direction, so it usually can); only if that fails does the
@@ -42,13 +47,13 @@ from __future__ import annotations
 
 import math
 from operator import mul
-from typing import NamedTuple
 
 import numpy as np
 
 from airframes import Airframe
 from autopilot.allocation.arm_sets import HALF_BALL, INTERVAL, SECTOR, ArmSet, contains, project
 from autopilot.allocation.common import finite_request, rows_times
+from autopilot.allocation.decoupled_prioritized import SHORT_STATE, DecoupledPrioritized, _Arm
 from autopilot.allocation.effectiveness import effectiveness_matrix, theta_inverse
 from autopilot.allocation.health_report import HealthAware, axes_not_achieved
 from autopilot.allocation.prioritized import (
@@ -68,21 +73,11 @@ STALL_N = 1e-6  # null-space step (N) below which the search has stalled
 SATURATED_SEARCH = 8  # null-space steps while the previous allocation was saturated
 
 
-class _Arm(NamedTuple):
-    """One live arm in a structure: its variables v (k of them) give c = sum_j v_j basis_j."""
-
-    rotor: int
-    set: ArmSet
-    basis: tuple[tuple[float, float, float], ...]  # k vectors in (c_alpha, c_beta, c_0)
-    offset: int  # of its variables in v
-    fixed_tilts: tuple[float, float] | None  # a fixed thrust direction's (alpha, beta)
-    alpha: float  # a stuck alpha (SECTOR arms), NaN otherwise
-
-
 class _Plan:
     """The matrices of one structure (every arm live and free: paper 000's own allocation)."""
 
-    def __init__(self, arms: list[_Arm], a: np.ndarray, t: np.ndarray, solver: PrioritizedLeastSquares) -> None:
+    def __init__(self, arms: list[_Arm], a: np.ndarray, t: np.ndarray, solver: PrioritizedLeastSquares,
+                 decoupled: DecoupledPrioritized | None = None) -> None:
         self.arms = arms
         self.n_v = a.shape[1]
         self.t_rows = [tuple(float(x) for x in row) for row in t]
@@ -93,6 +88,7 @@ class _Plan:
         self.null_rows = [tuple(float(x) for x in row) for row in null]
         self.null_cols = [tuple(float(x) for x in col) for col in null.T]
         self.solver = solver
+        self.decoupled = decoupled  # step 4 where the structure splits (DecoupledPrioritized), else None
 
 
 @ALLOCATORS.register("reversible_mapping_wpinv")
@@ -138,6 +134,7 @@ class ReversibleMappingAllocator(HealthAware):
         self._radius = [self.f_max] * n_arms
         self._duals: list[list[float]] | None = None
         self._saturated = False  # the last allocation was not exact
+        self.decoupled_failures = 0  # split solves given up for the general path (ArithmeticError)
         self.assessment = CONTROLLABLE
         self.axes_given_up = 0  # of the last allocation: bit a (x y z l m n) = axis a not achieved
 
@@ -190,7 +187,8 @@ class ReversibleMappingAllocator(HealthAware):
             t = lexicographic_inverse(a, self.levels, self.row_scale, metric)
         solver = PrioritizedLeastSquares(blocks, [arm.set for arm in arms], [self.f_max] * len(arms),
                                          self.row_scale, self.levels)
-        return _Plan(arms, a, t, solver)
+        decoupled = DecoupledPrioritized.build(a, arms, self.n_arms, self.f_max, self.row_scale, self.levels)
+        return _Plan(arms, a, t, solver, decoupled)
 
     def _balance_achieved(self, wrench: tuple[float, ...]) -> list[float]:
         v, _, _, _ = self._solve(wrench, None)
@@ -253,12 +251,14 @@ class ReversibleMappingAllocator(HealthAware):
                 return False
         return True
 
-    def _null_space_search(self, v0: list[float], r_min: float, max_iterations: int) -> tuple[list[float], int, bool]:
+    def _null_space_search(self, v0: list[float], r_min: float, max_iterations: int,
+                           start: list[float] | None = None) -> tuple[list[float], int, bool]:
+        """Alternating projections from v0 (or from ``start``, where an earlier search of v0 stopped)."""
         plan = self._plan
         nr = plan.null_rows
         ncols = plan.null_cols
         radius = self._radius
-        v = v0
+        v = v0 if start is None else start
         z_prev: list[float] | None = None
         for it in range(1, max_iterations + 1):
             p: list[float] = []
@@ -296,6 +296,12 @@ class ReversibleMappingAllocator(HealthAware):
         r_min = self.low_thrust if carried >= (1.5 * self.low_thrust) ** 2 else 0.0
         if not self._feasible(v, r_min):
             exact = False
+            if plan.decoupled is not None:
+                try:
+                    return self._solve_decoupled(u, v, r_min, duals)
+                except ArithmeticError:  # a degenerate request the split solve cannot take: the general path
+                    self.decoupled_failures += 1
+                    duals = None
             if plan.null_dim > 0:
                 # while the allocation stays saturated, the search mostly runs to its stall: a request
                 # that became feasible with some margin is found in a few steps, the solver does the rest
@@ -308,6 +314,29 @@ class ReversibleMappingAllocator(HealthAware):
                 iterations += newton
                 v, exact = self._polish(v, u, r_min)
         return v, iterations, exact, duals
+
+    def _solve_decoupled(self, u: tuple[float, ...], v0: list[float], r_min: float, duals: list[list[float]] | None
+                         ) -> tuple[list[float], int, bool, list[list[float]] | None]:
+        """Steps 3-4 where the structure splits (DecoupledPrioritized). First its exact solve for a request
+        that cannot be met, which finds that out too: then its answer, the prioritized optimum, without
+        running the null-space search to its stall. Otherwise the null-space search as on any structure,
+        then the split solve with its tie-break, polished to exact if it meets the request."""
+        plan = self._plan
+        dec = plan.decoupled
+        radii = [self._radius[arm.rotor] for arm in plan.arms]
+        vd, duals_q, steps, state = dec.solve(u, radii, duals, quick=True)  # type: ignore[union-attr]
+        if state == SHORT_STATE:
+            return vd, 1 + steps, False, duals_q
+        limit = SATURATED_SEARCH if self._saturated else self.max_iterations
+        v, iterations, exact = self._null_space_search(v0, r_min, limit)
+        if exact:
+            return v, iterations, True, duals
+        vd, duals, steps, state = dec.solve(u, radii, duals)  # type: ignore[union-attr]
+        iterations += steps
+        if state == SHORT_STATE:
+            return vd, iterations, False, duals
+        vd, exact = self._polish(vd, u, r_min)
+        return vd, iterations, exact, duals
 
     def _polish(self, v: list[float], u: tuple[float, ...], r_min: float) -> tuple[list[float], bool]:
         """The solver's answer for a request it could meet is exact but for its damping (~1e-4): one

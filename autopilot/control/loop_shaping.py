@@ -44,7 +44,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import scipy.linalg as sla
-import scipy.signal as sig
 
 FloatArray = npt.NDArray[Any]  # float64 after StateSpace's conversion
 ComplexArray = npt.NDArray[Any]
@@ -114,8 +113,24 @@ def tf(num: Sequence[float], den: Sequence[float]) -> StateSpace:
     if den_arr.size == 1:  # a static gain: tf2ss would add a spurious mode at s = 0
         gain = (num_arr[0] if num_arr.size else 0.0) / den_arr[0]
         return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[gain]]))
-    a, b, c, d = sig.tf2ss(num_arr if num_arr.size else [0.0], den_arr)
-    return StateSpace(a, b, c, d)
+    return StateSpace(*controllable_canonical(num_arr if num_arr.size else np.zeros(1), den_arr))
+
+
+def controllable_canonical(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(A, B, C, D) of num/den in controllable canonical form, the realisation scipy.signal.tf2ss
+    gives (tests/test_loop_shaping.py compares them): written out because importing scipy.signal
+    costs 0.7 s at every start of tri-autopilot."""
+    num = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
+    den = den / den[0]
+    n = den.size - 1
+    d0 = num[0]
+    a = np.zeros((n, n))
+    a[0, :] = -den[1:]
+    a[1:, :-1] = np.eye(n - 1)
+    b = np.zeros((n, 1))
+    b[0, 0] = 1.0
+    c = (num[1:] - d0 * den[1:]).reshape(1, n)
+    return a, b, c, np.array([[d0]])
 
 
 def first_order_low_pass(corner_rad_s: float) -> StateSpace:
@@ -333,8 +348,25 @@ def discretise(
         if method != "bilinear" or not 0.0 < prewarp_rad_s * dt < math.pi:
             raise ValueError("prewarping needs the bilinear method and 0 < ω dt < π")
         dt_eff = 2.0 * math.tan(prewarp_rad_s * dt / 2.0) / prewarp_rad_s  # s = (2/dt_eff)(z−1)/(z+1)
-    ad, bd, cd, dd, _ = sig.cont2discrete((k.a, k.b, k.c, k.d), dt_eff, method=method)
+    ad, bd, cd, dd = discretized(k, dt_eff, method)
     return _nested(ad), _nested(bd), _nested(cd), _nested(dd)
+
+
+def discretized(k: StateSpace, dt: float, method: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(Ad, Bd, Cd, Dd) as scipy.signal.cont2discrete gives them (tests/test_loop_shaping.py compares):
+    bilinear, the generalised bilinear transform with alpha 1/2; zoh, the exponential of the
+    augmented matrix [[A, B], [0, 0]] dt."""
+    n, m = k.b.shape
+    if method == "zoh":
+        aug = np.zeros((n + m, n + m))
+        aug[:n, :n], aug[:n, n:] = k.a * dt, k.b * dt
+        e = sla.expm(aug)
+        return e[:n, :n], e[:n, n:], k.c.copy(), k.d.copy()
+    ima = np.eye(n) - 0.5 * dt * k.a
+    ad = np.linalg.solve(ima, np.eye(n) + 0.5 * dt * k.a)
+    bd = np.linalg.solve(ima, dt * k.b)
+    cd = np.linalg.solve(ima.T, k.c.T).T
+    return ad, bd, cd, k.d + 0.5 * k.c @ bd
 
 
 def _nested(m: FloatArray) -> Matrix:

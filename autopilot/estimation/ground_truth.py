@@ -1,9 +1,9 @@
 """Ground-truth estimator: the simulator's truth, optionally with seeded noise.
 
-Attitude and body rates come from HIL_STATE_QUATERNION (floats). Its position and velocity
-fields are integers (1e-7 deg ~ 1.1 cm, 1 cm/s), too coarse for centimetre tracking, so
-position and velocity come from the dialect's float TRI_LOCAL_TRUTH sent in the same batch;
-if that message is absent, HIL_STATE_QUATERNION's integer fields are used. Rotor speeds come
+Everything comes from the dialect's float TRI_LOCAL_TRUTH, which our simulator sends every period:
+position, velocity, attitude and body rates. HIL_STATE_QUATERNION is the fallback of a simulator
+that sends only the standard message: attitude and rates from its floats, position and velocity
+from its integers (1e-7 deg ~ 1.1 cm, 1 cm/s) while no TRI_LOCAL_TRUTH has come. Rotor speeds come
 from the simulator's actuator feedback (TRI_ACTUATOR_STATE), measured as an ESC reports them.
 """
 
@@ -39,15 +39,24 @@ class GroundTruthEstimator:
         self._n_rotors = len(airframe.rotors)
         self._rotor_speed: tuple[float, ...] = (0.0,) * self._n_rotors
         self._have_local = False
+        self._have_local_attitude = False
         self.valid = False
 
-    def on_hil_state_quaternion(self, msg: Any) -> None:
-        q = tuple(float(x) for x in msg.attitude_quaternion)
+    def _attitude(self, q_field: Any, rates: tuple[Any, Any, Any]) -> bool:
+        """Take a quaternion (normalised) and body rates; False for an absent or broken quaternion."""
+        q = tuple(float(x) for x in q_field)
         n = math.sqrt(sum(x * x for x in q))
         if not all(math.isfinite(x) for x in q) or n < 0.5:
-            return
+            return False
         self._quat = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-        self._omega = (float(msg.rollspeed), float(msg.pitchspeed), float(msg.yawspeed))
+        self._omega = (float(rates[0]), float(rates[1]), float(rates[2]))
+        return True
+
+    def on_hil_state_quaternion(self, msg: Any) -> None:
+        if self._have_local_attitude:
+            return  # TRI_LOCAL_TRUTH carries the same truth, every period and in floats
+        if not self._attitude(msg.attitude_quaternion, (msg.rollspeed, msg.pitchspeed, msg.yawspeed)):
+            return
         if not self._have_local:
             lat0, lon0 = self._home[0], self._home[1]
             north = math.radians(msg.lat * 1e-7 - lat0) * EARTH_RADIUS_M
@@ -64,6 +73,10 @@ class GroundTruthEstimator:
         self._pos = (float(msg.x), float(msg.y), float(msg.z))
         self._vel = (float(msg.vx), float(msg.vy), float(msg.vz))
         self._on_ground = bool(msg.on_ground)
+        q = getattr(msg, "q", None)  # an extension field: zeros from a simulator that does not send it
+        if q is not None and self._attitude(q, (msg.rollspeed, msg.pitchspeed, msg.yawspeed)):
+            self._have_local_attitude = True
+            self.valid = True
 
     def on_hil_sensor(self, msg: Any) -> None:
         """The sensors: not used (the truth is)."""

@@ -18,6 +18,8 @@ handled only when correctly signed; the rest are counted and dropped.
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, BinaryIO
 
 from autopilot.gcs.signing import LinkSigning
@@ -60,6 +62,19 @@ class GcsLink:
         self._log(data)
         for t in self.transports:
             t.send(data)
+
+    @contextmanager
+    def batch(self) -> Iterator[None]:
+        """Frames sent inside go out together at the end: one datagram per station on UDP (what PX4
+        sends per loop iteration), instead of one per frame. Other transports send as they go."""
+        batching = [t for t in self.transports if hasattr(t, "begin_batch")]
+        for t in batching:
+            t.begin_batch()  # type: ignore[attr-defined]
+        try:
+            yield
+        finally:
+            for t in batching:
+                t.flush()  # type: ignore[attr-defined]
 
     def send_variants(self, msg: Any, variants: dict[tuple[int, Peer], Any]) -> None:
         """msg to everyone but the peers in variants, which get their own message instead (a

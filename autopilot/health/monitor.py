@@ -76,6 +76,7 @@ class HealthMonitor:
             else:
                 self.servo_channel[o.rotor][self.joint_names[o.rotor].index(o.kind)] = o.channel
         self._health = nominal_health(self.joints)
+        self._stuck_published = False  # a stuck angle in _health (else _publish's fast path applies)
         self._assessment = CONTROLLABLE
         self._t_us: int | None = None
         self._weak_pending: dict[int, int] = {}  # motor -> time its published efficiency last changed
@@ -210,6 +211,9 @@ class HealthMonitor:
         fine = t_us - self.changed_usec >= FINE_PERIOD_S * 1e6
         eff = tuple(self._published_efficiency(old, m.efficiency, fine)
                     for old, m in zip(h.motor_efficiency, self.motors, strict=True))
+        if eff == h.motor_efficiency and not self._stuck_published and not any(
+                d.stuck for dets in self.servos for d in dets):
+            return  # the common case, every period of a healthy flight: nothing to compare or build
         stuck = tuple(tuple(d.angle if d.stuck else math.nan for d in dets) + (math.nan,) * (n - len(dets))
                       for dets, n in zip(self.servos, self.joints, strict=True))
         same_stuck = all(
@@ -219,6 +223,7 @@ class HealthMonitor:
             return
         self._announce(h, eff, stuck, t_us)
         self._health = ActuatorHealth(h.version + 1, eff, stuck)
+        self._stuck_published = any(math.isfinite(a) for row in stuck for a in row)
         self.changed_usec = t_us
 
     def _announce(self, old: ActuatorHealth, eff: tuple[float, ...], stuck: tuple[tuple[float, ...], ...],

@@ -15,6 +15,7 @@ station that stops reading is dropped once MAX_PENDING bytes wait for it, never 
 from __future__ import annotations
 
 import contextlib
+import os
 import select
 import socket
 import time
@@ -45,7 +46,16 @@ class TcpClientTransport:
         self._poll.register(self.sock, select.POLLIN)
         self._peer: Peer = (host, port)
 
-    def wait(self, timeout_s: float) -> bool:
+    def wait(self, timeout_s: float, spin_s: float = 0.0) -> bool:
+        """Until data is here or timeout_s passed; polling for the first spin_s (yielding the core between
+        polls) instead of sleeping: a sleeping process takes 40-90 µs to wake on this kind of machine."""
+        if spin_s > 0.0:
+            end = time.perf_counter() + min(spin_s, timeout_s)
+            poll = self._poll.poll
+            while time.perf_counter() < end:
+                if poll(0):
+                    return True
+                os.sched_yield()
         return bool(self._poll.poll(max(0.0, timeout_s) * 1000.0))
 
     def receive(self) -> list[tuple[bytes, Peer]]:

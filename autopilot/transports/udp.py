@@ -1,5 +1,10 @@
 """PX4-SITL style UDP for the ground-station link: bound locally, sends to fixed targets and to
-every peer that wrote to it (at most MAX_PEERS learnt, so a flood of source ports costs nothing)."""
+every peer that wrote to it (at most MAX_PEERS learnt, so a flood of source ports costs nothing).
+
+Between ``begin_batch()`` and ``flush()`` the frames for one peer are gathered into datagrams of
+at most MAX_DATAGRAM bytes, in order, as PX4's mavlink module fills one datagram per loop: a
+datagram of whole frames is what every ground station parses (MAVLink over UDP), and one sendto
+instead of several saves tens of µs each on the loop (waking the receiver is the costly part)."""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ import select
 import socket
 
 from autopilot.transports.base import Peer
+
+MAX_DATAGRAM = 1400  # bytes of frames in one datagram: within an Ethernet MTU, so never fragmented
 
 
 class UdpTransport:
@@ -22,6 +29,8 @@ class UdpTransport:
         self.targets: list[Peer] = list(targets)
         self.peers: list[Peer] = []
         self.send_errors = 0
+        self.datagrams_sent = 0
+        self._batch: dict[Peer, bytearray] | None = None  # frames waiting per peer, between begin and flush
 
     @property
     def local_port(self) -> int:
@@ -53,10 +62,35 @@ class UdpTransport:
             self.send_to(peer, data)
 
     def send_to(self, peer: Peer, data: bytes) -> None:
+        batch = self._batch
+        if batch is None:
+            self._sendto(peer, data)
+            return
+        waiting = batch.get(peer)
+        if waiting is None:
+            batch[peer] = bytearray(data)
+        elif len(waiting) + len(data) > MAX_DATAGRAM:
+            self._sendto(peer, bytes(waiting))
+            batch[peer] = bytearray(data)
+        else:
+            waiting += data
+
+    def begin_batch(self) -> None:
+        if self._batch is None:
+            self._batch = {}
+
+    def flush(self) -> None:
+        batch, self._batch = self._batch, None
+        for peer, waiting in (batch or {}).items():
+            self._sendto(peer, bytes(waiting))
+
+    def _sendto(self, peer: Peer, data: bytes) -> None:
         try:
             self.sock.sendto(data, peer)
+            self.datagrams_sent += 1
         except OSError:
             self.send_errors += 1
 
     def close(self) -> None:
+        self.flush()
         self.sock.close()

@@ -1,0 +1,52 @@
+"""The lean sim-link encoder gives pymavlink's bytes, frame for frame and sequence number for sequence number."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mavlink_dialect import mavlink as ml
+from mavlink_dialect import new_mav
+from mavlink_dialect.fast_packer import FramePacker
+from tests.test_fast_parser import random_message
+
+f32 = st.floats(-1e6, 1e6, width=32)
+
+
+def pymavlink_frames(msgs, src_system, src_component, seq0):
+    mav = new_mav(src_system, src_component)
+    out = []
+    for k, m in enumerate(msgs):
+        mav.seq = (seq0 + k) % 256
+        out.append(bytes(m.pack(mav)))
+    return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_same_bytes_as_pymavlink(data):
+    """Every hot type (arrays, NaN, trailing zero fields trimmed down to one byte) and a char type."""
+    msgs = [random_message(data.draw) for _ in range(data.draw(st.integers(1, 12)))]
+    ids = (data.draw(st.integers(1, 255)), data.draw(st.integers(0, 255)))
+    packer = FramePacker(*ids)
+    packer.seq = data.draw(st.integers(0, 255))
+    expected = pymavlink_frames(msgs, *ids, packer.seq)
+    assert [packer.pack(m) for m in msgs] == expected
+
+
+def test_all_zero_payload_keeps_one_byte_and_the_sequence_wraps():
+    packer = FramePacker(1, 25)
+    packer.seq = 255
+    zero = ml.MAVLink_hil_actuator_controls_message(0, [0.0] * 16, 0, 0)
+    nan = ml.MAVLink_hil_actuator_controls_message(0, [math.nan] * 16, 0, 0)
+    frames = [packer.pack(zero), packer.pack(nan)]
+    assert frames == pymavlink_frames([zero, nan], 1, 25, 255)
+    assert frames[0][1] == 1 and frames[1][4] == 0  # payload length 1; seq 255 then 0
+    assert packer.seq == 1
+
+
+def test_frames_decode_back_to_the_same_fields():
+    msg = ml.MAVLink_tri_actuator_state_message(123, *([[1.5, math.nan, -2.0]] * 9))
+    (back,) = new_mav(1, 1).parse_buffer(FramePacker(1, 25).pack(msg))
+    assert back.get_type() == "TRI_ACTUATOR_STATE" and back.time_usec == 123
+    assert back.rotor_speed[0] == 1.5 and math.isnan(back.rotor_speed[1]) and back.tilt_b[2] == -2.0
