@@ -82,11 +82,18 @@ def cost_table(rows: dict[str, dict[str, object]]) -> str:
 
 
 def main() -> None:
-    rows = {af: measure(af) for af in available_airframes()}
-    peer = bench_rotorpy.real_time_factor()
+    rows, peers = {}, {}
+    for af in available_airframes():
+        # RotorPy just before and just after each of our runs: this kind of machine changes speed by 2x
+        # within minutes, so each ratio is taken against the peer measured around it
+        before = bench_rotorpy.real_time_factor(5.0)
+        rows[af] = measure(af)
+        after = bench_rotorpy.real_time_factor(5.0)
+        peers[af] = None if before is None or after is None else 0.5 * (before + after)
     for af, r in rows.items():
         rtf = float(r["rtf"])  # type: ignore[arg-type]
-        vs = f", {rtf / peer:.1f}x RotorPy's {peer:.2f}x" if peer else ", RotorPy not installed"
+        peer = peers[af]
+        vs = f", {rtf / peer:.1f}x RotorPy's {peer:.2f}x around it" if peer else ", RotorPy not installed"
         print(f"lockstep SIL at --speed max, GCS telemetry on, {af}: {rtf:.1f}x real time{vs}   "
               f"[budget: >= 50x (DESIGN), >= 25x and >= 30x RotorPy (issue 13)]")
     print(cost_table(rows))
