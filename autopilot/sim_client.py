@@ -51,7 +51,7 @@ class SimLinkLost(SimLinkError):
         self.reason = reason
 
 
-SPIN_S = 0.0005  # poll this long, and only while the last wait was shorter: --speed max, not 4 (1 ms periods)
+SPIN_S = 0.00025  # poll this long, and only while the last wait was shorter: --speed max, never a paced run
 
 
 def _new_parser() -> FastParser:
