@@ -226,6 +226,14 @@ class Case:
     levels: tuple[int, ...] = DEFAULT_LEVELS
     note: str = ""
 
+    def __init__(self, airframe: Airframe) -> None:
+        """The allocator as autopilot/app.py builds it, and the acceleration weights of the comparison."""
+        cfg = airframe.autopilot
+        self.name = airframe.name
+        self.allocator_name = str(cfg.allocator["name"])
+        self.alloc = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
+        self.scale = acceleration_scale(airframe.vehicle.mass_kg, airframe.vehicle.inertia_kgm2)
+
     def feasible(self, rng: random.Random) -> tuple[float, ...]:
         raise NotImplementedError
 
@@ -269,11 +277,8 @@ class _TiltCase(Case):
     problem: ArmsProblem
 
     def __init__(self, airframe: Airframe) -> None:
+        super().__init__(airframe)
         cfg = airframe.autopilot
-        self.name = airframe.name
-        self.allocator_name = str(cfg.allocator["name"])
-        self.alloc = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
-        self.scale = acceleration_scale(airframe.vehicle.mass_kg, airframe.vehicle.inertia_kgm2)
         self.levels = priority_levels(cfg.allocator)
         self.servo = airframe.servo
         self.n = len(airframe.rotors)
@@ -350,11 +355,7 @@ class TorqueCase(Case):
     rows = (3, 4, 5)
 
     def __init__(self, airframe: Airframe) -> None:
-        cfg = airframe.autopilot
-        self.name = airframe.name
-        self.allocator_name = str(cfg.allocator["name"])
-        self.alloc = ALLOCATORS.create(cfg.allocator["name"], airframe, cfg.allocator)
-        self.scale = acceleration_scale(airframe.vehicle.mass_kg, airframe.vehicle.inertia_kgm2)
+        super().__init__(airframe)
         self.levels = (0,) * 6
         model = self.alloc.model
         self.u_max = float(airframe.motor.max_torque_nm)
