@@ -5,10 +5,11 @@ tilt servo (estimators.py; which estimator follows the airframe's motor kind and
 name) and publishes an ``ActuatorHealth`` when something changed enough to matter:
 
 * efficiency: 1.0 until the estimate drops below 0.93 (back to 1.0 above 0.97), 0.0 (dead) below
-  0.10; in between the estimate rounded to 0.0001, republished when it moved by more than 0.002 (so
-  the allocator does not see a new health every tick), and by more than 0.0002 at most every 0.5 s
-  (so that a settled estimate is used as it is: paper 002's soft position loop turns a 0.1 % torque
-  error into a 0.1 m circle error, and at the edge of what two arms can balance 0.2 % matters);
+  0.10; in between the estimate rounded to 0.00001, republished when it moved by more than 0.002 (so
+  the allocator does not see a new health every tick), and by more than 0.00002 at most every 0.5 s
+  (so that a settled estimate is used as it is: paper 002's soft position loop has no integrator and
+  turns a 0.01 % torque error into about a 1 cm circle error; a 0.0002 step left 1.3 cm in some runs;
+  at the edge of what two arms can balance 0.2 % matters);
 * stuck: the angle the detector found, or NaN.
 
 Once per tick ``hand_to(allocator)`` gives the allocator the current health; its ``set_health``
@@ -44,7 +45,7 @@ DEGRADED_BELOW = 0.93
 HEALTHY_ABOVE = 0.97
 DEAD_BELOW = 0.10
 REPUBLISH_STEP = 0.002
-FINE_STEP = 0.0002  # ... and finer changes at most every FINE_PERIOD_S, so a settled estimate is used as it is
+FINE_STEP = 0.00002  # ... and finer changes at most every FINE_PERIOD_S, so a settled estimate is used as it is
 FINE_PERIOD_S = 0.5
 SETTLE_S = 0.25  # a weak motor is announced once its published efficiency held this long
 
@@ -204,7 +205,7 @@ class HealthMonitor:
             return 0.0
         if old not in (0.0, 1.0) and abs(e - old) <= (FINE_STEP if fine else REPUBLISH_STEP):
             return old
-        return round(e, 4)
+        return round(e, 5)
 
     def _publish(self, t_us: int) -> None:
         h = self._health
