@@ -80,8 +80,9 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
                 router.start()
                 direct.wait_until(lambda: any("zenoh bus back" in s for s in direct.statustexts), 60,
                                   "the bus-back notice")
-                seen = gs.time_boot_ms
-                gs.wait_until(lambda: gs.time_boot_ms > seen + 500, 30, "telemetry through the bridge again")
+                # the station's last HEARTBEAT through the bridge is from before the loss (OFFBOARD): goto
+                # decides on the mode it shows, so wait for a fresh one (1 Hz) showing the hold
+                gs.wait_until(lambda: gs.px4_mode == PX4_HOLD, 30, "HOLD through the bridge again")
                 e_pos, _ = goto(gs, SECOND, timeout_s=30)
                 assert e_pos < 0.05
                 land(gs)
