@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from airframes import Airframe
-from airframes.output_convention import motor_command_from_speed, motor_command_from_torque, servo_command_from_angle
+from airframes.output_convention import servo_command_from_angle
 from autopilot.types import ActuatorSetpoint
 
 DISARMED_CHANNELS: tuple[float, ...] = (0.0,) * 16
@@ -31,22 +31,41 @@ class OutputMap:
             else:
                 self.tilt_channels.append((o.channel, o.rotor, joint_names[o.rotor].index(o.kind)))
         self.active_mask = sum(1 << o.channel for o in airframe.outputs)
+        # the convention's maps folded into one constant each (channels() runs every tick):
+        # speed motor u = sqrt(F / (n k_f)) / w_max = sqrt(F k), servo u = a angle + b
+        w_max = airframe.motor.max_speed_rad_s
+        self._speed_k = [(ch, rotor, 1.0 / (self.n_props[rotor] * self.motor.thrust_coefficient * w_max * w_max))
+                         for ch, rotor in self.motor_channels]
+        self._torque_k = [(ch, rotor, 1.0 / airframe.motor.max_torque_nm) for ch, rotor in self.motor_channels] \
+            if self.torque_driven else []
+        servo = airframe.servo
+        self._servo_ab = (2.0 / (servo.max_rad - servo.min_rad), -2.0 * servo.min_rad / (servo.max_rad - servo.min_rad)
+                          - 1.0) if servo is not None else (0.0, 0.0)
 
     def rotor_speed(self, rotor: int, thrust: float) -> float:
         return math.sqrt(max(thrust, 0.0) / (self.n_props[rotor] * self.motor.thrust_coefficient))
 
     def channels(self, sp: ActuatorSetpoint) -> list[float]:
+        """The convention's motor_command_from_speed / _from_torque and servo_command_from_angle, with
+        their constants folded (tests/test_output_map.py holds the two equal)."""
         out = [0.0] * 16
         if self.torque_driven:
-            for ch, rotor in self.motor_channels:
-                out[ch] = motor_command_from_torque(sp.torque[rotor], self.motor)
+            torque = sp.torque
+            for ch, rotor, k in self._torque_k:
+                u = torque[rotor] * k
+                out[ch] = -1.0 if u < -1.0 else 1.0 if u > 1.0 else u
         else:
-            for ch, rotor in self.motor_channels:
-                out[ch] = motor_command_from_speed(self.rotor_speed(rotor, sp.thrust[rotor]), self.motor)
-        servo = self.servo
-        if servo is not None:
+            thrust = sp.thrust
+            for ch, rotor, k in self._speed_k:
+                f = thrust[rotor]
+                u = math.sqrt(f * k) if f > 0.0 else 0.0
+                out[ch] = 1.0 if u > 1.0 else u
+        if self.servo is not None:
+            a, b = self._servo_ab
+            tilts = sp.tilts
             for ch, rotor, j in self.tilt_channels:
-                out[ch] = servo_command_from_angle(sp.tilts[rotor][j], servo)
+                u = a * tilts[rotor][j] + b
+                out[ch] = -1.0 if u < -1.0 else 1.0 if u > 1.0 else u
         return out
 
     @property

@@ -6,6 +6,9 @@ its setpoint (a consistent state: the NDOB sees no disturbance, the allocation i
 A second figure times the allocator alone on an infeasible request (40 N up, more than three
 arms give: the split prioritized solve of autopilot/allocation/decoupled_prioritized.py finds it
 short and gives the optimum): the cost of a saturated step.
+Twice: with the collector as Python runs it (lockstep), and as the real-time loop runs it
+(mavlink_dialect/realtime.py's GcOutOfTheLoop: frozen start-up, young collections between periods,
+outside the timed step), which is what keeps the p99 down there.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from autopilot.guidance.navigator import Navigator
 from autopilot.mathutil import euler_to_quat
 from autopilot.output_map import OutputMap
 from autopilot.types import ZERO_WRENCH, Wrench
+from mavlink_dialect.realtime import GcOutOfTheLoop
 
 
 class _Msg:
@@ -30,7 +34,7 @@ class _Msg:
         self.__dict__.update(kw)
 
 
-def measure(n: int = 20000) -> dict[str, float]:
+def measure(n: int = 20000, gc_between_periods: bool = False) -> dict[str, float]:
     af = load_airframe("tilt_tri_2dof")
     cfg = af.autopilot
     est = GroundTruthEstimator(af, cfg.estimator)
@@ -50,6 +54,7 @@ def measure(n: int = 20000) -> dict[str, float]:
     applied = ZERO_WRENCH
     samples = []
     dt = 0.004
+    guard = GcOutOfTheLoop() if gc_between_periods else None
     for k in range(n):
         t = k * dt
         t0 = time.perf_counter_ns()
@@ -63,6 +68,10 @@ def measure(n: int = 20000) -> dict[str, float]:
         applied = res.achieved
         out.channels(res.setpoint)
         samples.append(time.perf_counter_ns() - t0)
+        if guard is not None:
+            guard.between_periods(1.0)  # the real-time loop's slack test passes where a period has time
+    if guard is not None:
+        guard.close()
     samples.sort()
     worst = []
     infeasible = Wrench(0.0, 0.0, -40.0, 0.0, 0.0, 0.0)  # 40 N up: more than three arms give
@@ -77,7 +86,10 @@ def measure(n: int = 20000) -> dict[str, float]:
 def main() -> None:
     r = measure()
     print(f"control step (estimator+guidance+FL+NDOB+allocation+output, 9 inputs): "
-          f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us   [budget: median <= 50 us]")
+          f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us   [budget: median <= 50 us, p99 <= 80 us]")
+    g = measure(gc_between_periods=True)
+    print(f"  the same, collector between periods (the real-time loop): "
+          f"median {g['median_us']:.1f} us, p99 {g['p99_us']:.1f} us")
     print(f"allocation alone on an infeasible wrench (40 N up: the prioritized optimum): "
           f"median {r['saturated_alloc_median_us']:.1f} us")
 

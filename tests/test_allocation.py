@@ -134,3 +134,23 @@ def test_non_finite_component_yields_zero_request(component):
     res = new_allocator().allocate(Wrench(*values))
     assert res.requested == Wrench(0, 0, 0, 0, 0, 0)
     assert all(math.isfinite(x) for x in tau_vector(res))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-40.0, 40.0), min_size=6, max_size=6), st.floats(0.3, 1.0))
+def test_free_arm_outputs_equal_the_general_loop(values, efficiency):
+    """allocate() writes its outputs out for the common structure (every arm live with free joints, a
+    weak motor included); the general loop, forced on a twin, gives the same outputs, bit for bit."""
+    from autopilot.health.types import nominal_health
+
+    health = nominal_health((2, 2, 2))._replace(motor_efficiency=(efficiency, 1.0, 1.0))
+    fast, general = new_allocator(), new_allocator()
+    for a in (fast, general):
+        a.set_health(health)
+    assert fast._plan.free_arms
+    general._plan.free_arms = False
+    w = Wrench(*(v * s for v, s in zip(values, (1.0, 1.0, 1.0, 0.1, 0.1, 0.1), strict=True)))
+    for _ in range(2):  # the second call starts from the first one's tilts and saturation
+        rf, rg = fast.allocate(w), general.allocate(w)
+        assert rf == rg
+        assert fast.axes_given_up == general.axes_given_up and fast._last_tilts == general._last_tilts

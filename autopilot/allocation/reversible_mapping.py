@@ -52,7 +52,7 @@ import numpy as np
 
 from airframes import Airframe
 from autopilot.allocation.arm_sets import HALF_BALL, INTERVAL, SECTOR, ArmSet, contains, project
-from autopilot.allocation.common import finite_request, rows_times
+from autopilot.allocation.common import finite_request, rows_times, rows_times9
 from autopilot.allocation.decoupled_prioritized import SHORT_STATE, DecoupledPrioritized, _Arm
 from autopilot.allocation.effectiveness import effectiveness_matrix, theta_inverse
 from autopilot.allocation.health_report import HealthAware, axes_not_achieved
@@ -89,6 +89,10 @@ class _Plan:
         self.null_cols = [tuple(float(x) for x in col) for col in null.T]
         self.solver = solver
         self.decoupled = decoupled  # step 4 where the structure splits (DecoupledPrioritized), else None
+        # the arms in order, each with both joints free (weak motors included): v is the arms' C, 3 per arm in order
+        self.free_arms = bool(arms) and all(arm.set.kind == HALF_BALL and arm.offset == 3 * arm.rotor
+                                            for arm in arms) and [arm.rotor for arm in arms] == list(range(len(arms)))
+        # ... and none dead: allocate() also compares the count with the airframe's
 
 
 @ALLOCATORS.register("reversible_mapping_wpinv")
@@ -292,7 +296,12 @@ class ReversibleMappingAllocator(HealthAware):
         # request (free fall, idle) every arm keeps its tilts instead of swinging outwards. "Carried":
         # the largest arm above 1.5 low_thrust (it was 3: a wrench of three 0.3 N arms, feasible, could
         # leave one arm of the pseudo-inverse at 0.048 N and the largest at 0.149, so its tilts held)
-        carried = max((sum(x * x for x in v[arm.offset:arm.offset + arm.set.k]) for arm in plan.arms), default=0.0)
+        if plan.free_arms and len(v) == 9:
+            carried = max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2], v[3] * v[3] + v[4] * v[4] + v[5] * v[5],
+                          v[6] * v[6] + v[7] * v[7] + v[8] * v[8])
+        else:
+            carried = max((sum(x * x for x in v[arm.offset:arm.offset + arm.set.k]) for arm in plan.arms),
+                          default=0.0)
         r_min = self.low_thrust if carried >= (1.5 * self.low_thrust) ** 2 else 0.0
         if not self._feasible(v, r_min):
             exact = False
@@ -366,6 +375,56 @@ class ReversibleMappingAllocator(HealthAware):
                     c[3 * arm.rotor + q] += x * e[q]
         return [sum(map(mul, row, c)) for row in self._b_rows]
 
+    def _outputs_free_arms(self, wrench: Wrench, u: tuple[float, ...], v: list[float], iterations: int,
+                           exact: bool) -> AllocationResult:
+        """allocate()'s outputs where every arm is live and free (the common case, every tick of a healthy
+        flight): the general loop below, written out for HALF_BALL arms only (same results, half the time)."""
+        eff = self.health.motor_efficiency
+        radius = self._radius
+        lo, hi, low, f_max = self.tilt_min, self.tilt_max, self.low_thrust, self.f_max
+        last = self._last_tilts
+        motor_bit, tilt_bits = self._motor_bit, self._tilt_bits
+        sat_lo, sat_hi = lo + SAT_TOL, hi - SAT_TOL
+        sqrt, hypot, atan2, sin, cos = math.sqrt, math.hypot, math.atan2, math.sin, math.cos
+        thrust = []
+        tilts = []
+        achieved_c: list[float] = []
+        sat = 0
+        for i in range(self.n_arms):
+            ca, cb, c0 = v[3 * i], v[3 * i + 1], v[3 * i + 2]
+            f = sqrt(ca * ca + cb * cb + c0 * c0)  # theta_inverse, eqs. (25)-(27)
+            if f < low:
+                alpha, beta = last[i]
+                exact = False
+            else:
+                alpha, beta = atan2(ca, c0), atan2(cb, hypot(ca, c0))
+            r = radius[i]
+            f = r if f > r else f
+            alpha = lo if alpha < lo else hi if alpha > hi else alpha
+            beta = lo if beta < lo else hi if beta > hi else beta
+            tilts.append((alpha, beta))
+            e = eff[i]
+            thrust.append(min(f / e, f_max) if e < 1.0 else f)
+            if f >= r * (1 - SAT_TOL) or f <= 0.0:
+                sat |= motor_bit[i]
+            if alpha <= sat_lo or alpha >= sat_hi:
+                sat |= tilt_bits[i][0]
+            if beta <= sat_lo or beta >= sat_hi:
+                sat |= tilt_bits[i][1]
+            cb_ = cos(beta)
+            achieved_c += (f * sin(alpha) * cb_, f * sin(beta), f * cos(alpha) * cb_)
+        self._last_tilts = tilts
+        ach = (rows_times9(self._b_rows, achieved_c) if len(achieved_c) == 9
+               else [sum(map(mul, row, achieved_c)) for row in self._b_rows])
+        achieved = Wrench(*ach)
+        a0, a1, a2, a3, a4, a5 = ach
+        u0, u1, u2, u3, u4, u5 = u
+        feasible = exact and max(abs(a0 - u0), abs(a1 - u1), abs(a2 - u2), abs(a3 - u3), abs(a4 - u4),
+                                 abs(a5 - u5)) < 1e-6
+        self.axes_given_up = 0 if feasible else axes_not_achieved(u, ach, self.row_scale)
+        return AllocationResult(ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, feasible,
+                                iterations)
+
     # --- contract ------------------------------------------------------------------------
 
     def allocate(self, wrench: Wrench, state: object = None) -> AllocationResult:
@@ -373,6 +432,8 @@ class ReversibleMappingAllocator(HealthAware):
         u = tuple(wrench)
         v, iterations, exact, self._duals = self._solve(u, self._duals)
         self._saturated = not exact
+        if self._plan.free_arms and len(self._plan.arms) == self.n_arms:  # every arm live and free
+            return self._outputs_free_arms(wrench, u, v, iterations, exact)
 
         health = self.health
         thrust = [0.0] * self.n_arms  # commanded: what the motor is asked for (delivered / efficiency)
