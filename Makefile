@@ -12,14 +12,19 @@ COMPILE := $(BIN)/python -m compileall -q autopilot simulator gcs_tools mavlink_
 
 venv: $(STAMP)
 
+# The same packages as pip would install, by uv (PyPI): a fresh install in ~20 s instead of ~75 s, with the
+# site-packages' bytecode compiled as pip does (without it every process start compiles numpy, scipy and
+# pymavlink again). pip is the fallback wherever uv cannot be had or fails.
+INSTALL = $(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python
+PIP_INSTALL = $(BIN)/pip install --quiet
+
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(INSTALL) -e '.[dev]' || { $(PIP_INSTALL) --upgrade pip && $(PIP_INSTALL) -e '.[dev]'; }
 	touch $(STAMP)
 
 $(BENCH_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[dev,bench]'
+	$(INSTALL) -e '.[dev,bench]' || $(PIP_INSTALL) -e '.[dev,bench]'
 	touch $(BENCH_STAMP)
 
 demo: $(STAMP)

@@ -93,8 +93,15 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
                 return math.dist(gs.position(), target) < 0.05
 
             gs.wait_until(there, 15.0, f"the position {target}")
-            gs.wait_sim_time(2.0)  # one target, no stream: GUIDED keeps it (no stream-loss failsafe)
-            assert there() and gs.px4_mode == PX4_OFFBOARD
+            # one target, no stream: GUIDED keeps it (no stream-loss failsafe). Held on the EKF's estimate,
+            # which a GPS correction moves by up to ~10 cm on paper 001's softer loop: the worst over 2 s
+            held = [0.0]
+
+            def watch() -> None:
+                held[0] = max(held[0], math.dist(gs.position(), target))
+
+            gs.wait_sim_time(2.0, watch)
+            assert held[0] < 0.2 and gs.px4_mode == PX4_OFFBOARD, held
             mp.sendline("mode LAND")
             mp.expect("DO_SET_MODE: ACCEPTED")
             mp.expect("Mode LAND")
