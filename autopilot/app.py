@@ -265,7 +265,7 @@ class Autopilot:
             self.allocator.reset()
             self.last_allocation = None
             self.controls = list(self._neutral_channels)
-        if not all(math.isfinite(c) for c in self.controls):  # defence in depth: never emit NaN
+        if not math.isfinite(sum(self.controls)):  # defence in depth: never emit NaN (NaN and inf propagate)
             self.counters["nonfinite_outputs"] += 1
             self.controls = list(DISARMED_CHANNELS)
         return self.controls

@@ -6,7 +6,11 @@ its setpoint (a consistent state: the NDOB sees no disturbance, the allocation i
 A second figure times the allocator alone on an infeasible request (40 N up, more than three
 arms give: the split prioritized solve of autopilot/allocation/decoupled_prioritized.py finds it
 short and gives the optimum): the cost of a saturated step.
-Twice: with the collector as Python runs it (lockstep), and as the real-time loop runs it
+Then every airframe in flight (benchmarks/inprocess_flight.py: the simulator's vehicle and frames and
+the whole Autopilot in one process, hovering at 3 m or on the circle): Autopilot.control itself, on the
+airframe's own estimator and stages, and the estimator's input (the frames of a period, the EKF's
+prediction and fusion), which the lockstep period also waits for.
+The 9-input figure twice: with the collector as Python runs it (lockstep), and as the real-time loop runs it
 (mavlink_dialect/realtime.py's GcOutOfTheLoop: frozen start-up, young collections between periods,
 outside the timed step), which is what keeps the p99 down there.
 """
@@ -16,7 +20,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from airframes import load_airframe
+from airframes import available_airframes, load_airframe
 from autopilot.allocation.reversible_mapping import ReversibleMappingAllocator
 from autopilot.control.feedback_linearization import FeedbackLinearization
 from autopilot.control.ndob import NonlinearDisturbanceObserver
@@ -26,6 +30,7 @@ from autopilot.guidance.navigator import Navigator
 from autopilot.mathutil import euler_to_quat
 from autopilot.output_map import OutputMap
 from autopilot.types import ZERO_WRENCH, Wrench
+from benchmarks.inprocess_flight import InProcessFlight
 from mavlink_dialect.realtime import GcOutOfTheLoop
 
 
@@ -83,6 +88,22 @@ def measure(n: int = 20000, gc_between_periods: bool = False) -> dict[str, float
             "saturated_alloc_median_us": statistics.median(worst) / 1e3}
 
 
+def in_flight(airframe: str, periods: int = 5000) -> dict[str, float]:
+    """Autopilot.control and the estimator's input per period, hovering (or circling) at 3 m."""
+    flight = InProcessFlight(airframe)
+    flight.airborne()
+    sim_input, control = [], []
+    for _ in range(periods):
+        a, b = flight.period()
+        sim_input.append(a)
+        control.append(b)
+    sim_input.sort()
+    control.sort()
+    return {"control_median_us": statistics.median(control) / 1e3, "control_p99_us": control[int(0.99 * periods)] / 1e3,
+            "input_median_us": statistics.median(sim_input) / 1e3, "input_p99_us": sim_input[int(0.99 * periods)] / 1e3,
+            "estimator": flight.airframe.autopilot.estimator["name"]}
+
+
 def main() -> None:
     r = measure()
     print(f"control step (estimator+guidance+FL+NDOB+allocation+output, 9 inputs): "
@@ -92,6 +113,11 @@ def main() -> None:
           f"median {g['median_us']:.1f} us, p99 {g['p99_us']:.1f} us")
     print(f"allocation alone on an infeasible wrench (40 N up: the prioritized optimum): "
           f"median {r['saturated_alloc_median_us']:.1f} us")
+    for name in available_airframes():
+        f = in_flight(name)
+        print(f"in flight, {name} on its {f['estimator']}: Autopilot.control median {f['control_median_us']:.1f} us, "
+              f"p99 {f['control_p99_us']:.1f} us; the estimator's input (a period's frames) median "
+              f"{f['input_median_us']:.1f} us, p99 {f['input_p99_us']:.1f} us")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ Plain floats per step; numpy only at construction and when the health changes.
 from __future__ import annotations
 
 import math
+from operator import sub
 
 import numpy as np
 
@@ -217,10 +218,10 @@ class TiltInverseMapAllocator(HealthAware):
             w2_cmd = min(w2 / e, self.w2_max) if 0.0 < e < 1.0 else w2
             thrust.append(self.n_props[i] * self.k_f * w2_cmd)
             tilts.append((alpha,))
-        ach = [sum(e * r for e, r in zip(row, achieved_rho, strict=True)) for row in self._e_rows]
+        ach = rows_times(self._e_rows, achieved_rho)
         achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         u = tuple(wrench)
-        if exact and max(abs(a - b) for a, b in zip(ach, u, strict=True)) > 1e-6 * (1.0 + max(abs(x) for x in u)):
+        if exact and max(map(abs, map(sub, ach, u))) > 1e-6 * (1.0 + max(map(abs, u))):
             exact = False  # a structure with fewer inputs than axes: the lexicographic solution gave some up
         self.axes_given_up = 0 if exact else axes_not_achieved(u, ach, self.row_scale)
         return AllocationResult(ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, exact, 0)
