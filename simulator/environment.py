@@ -85,14 +85,43 @@ class Wind:
         return (-c * (vx - wx), -c * (vy - wy), -c * (vz - wz))
 
 
+def _rotation_vector_between(q0: tuple[float, float, float, float],
+                             q1: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """The rotation (body axes of q0, rad) that takes attitude q0 to q1: 2 log(q0^-1 q1)."""
+    w0, x0, y0, z0 = q0[0], -q0[1], -q0[2], -q0[3]  # conjugate
+    w1, x1, y1, z1 = q1
+    w = w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1
+    x = w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1
+    y = w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1
+    z = w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1
+    if w < 0.0:  # the short way round
+        w, x, y, z = -w, -x, -y, -z
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < 1e-12:
+        return (0.0, 0.0, 0.0)
+    k = 2.0 * math.atan2(n, w) / n
+    return (x * k, y * k, z * k)
+
+
 class GroundContact:
-    """The ground plane and the vehicle's contact state."""
+    """The ground plane and the vehicle's contact state.
+
+    A touchdown stops the body within one physics step (no gear dynamics). The velocity it takes away is
+    kept as an impulse (m/s, NED) until the next truth snapshot takes it (``take_impulse``): the snapshot
+    reports it as the mean acceleration over its interval, so the accelerometer sees the impact that an
+    integrating IMU's delta velocity would, and a filter that integrates it stops where the vehicle did
+    (without it the EKF kept descending at the touchdown speed and refused the barometer). Likewise the
+    levelling: the rotation it makes (body axes, a rotation vector) is reported as the mean rate over the
+    interval, as an integrating gyro's delta angle would (without it the EKF kept the touchdown's tilt and
+    refused the compass, whose field it then saw inclined wrongly)."""
 
     def __init__(self, gear_height_m: float, gravity_mps2: float, mass_kg: float) -> None:
         self.z_rest = -float(gear_height_m)
         self.weight = float(mass_kg) * float(gravity_mps2)
         self.on_ground = False
         self.touchdowns = 0
+        self._impulse: tuple[float, float, float] | None = None
+        self._turn: tuple[float, float, float] | None = None
 
     def holds(self, upward_force_n: float) -> bool:
         """True while on the ground and the upward non-gravity force does not exceed the weight."""
@@ -106,8 +135,23 @@ class GroundContact:
     def settle(self, body: RigidBody) -> None:
         """After a step of free flight: put the body on the ground if it reached it going down."""
         if body.pz >= self.z_rest and body.vz >= 0.0:
+            dv = (-body.vx, -body.vy, -body.vz)
+            q_old = (body.qw, body.qx, body.qy, body.qz)
             self.place(body)
             self.touchdowns += 1
+            turn = _rotation_vector_between(q_old, (body.qw, body.qx, body.qy, body.qz))
+            old, spin = self._impulse, self._turn
+            self._impulse = dv if old is None else (old[0] + dv[0], old[1] + dv[1], old[2] + dv[2])
+            self._turn = turn if spin is None else (spin[0] + turn[0], spin[1] + turn[1], spin[2] + turn[2])
+
+    def take_impulse(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        """What touchdowns did since the last call: the velocity change (NED, m/s) and the levelling's
+        rotation (body FRD, rad), or None."""
+        if self._impulse is None:
+            return None
+        out = (self._impulse, self._turn or (0.0, 0.0, 0.0))
+        self._impulse = self._turn = None
+        return out
 
     def place(self, body: RigidBody) -> None:
         """Rest the body on the ground below it, levelled, heading kept."""

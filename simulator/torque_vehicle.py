@@ -55,6 +55,7 @@ class TorqueVehicle(Vehicle):
         body.qw, body.qx, body.qy, body.qz = s.q
         body.wx, body.wy, body.wz = s.omega_frd
         self.ground.on_ground = False
+        self.ground.take_impulse()  # a placement is no touchdown
         if body.pz >= z_rest:
             self.ground.place(body)  # type: ignore[arg-type]
 

@@ -85,6 +85,7 @@ class Vehicle:
         )
         self.wind = Wind(linear_drag_n_per_m_s)
         self.ground = GroundContact(v.gear_height_m, v.gravity_mps2, v.mass_kg)
+        self._snapshot_t = 0.0  # sim time of the last snapshot: the interval a touchdown impulse is spread over
         self.sensors = Sensors.for_airframe(airframe, seed)
 
         self.time_s = 0.0
@@ -131,6 +132,7 @@ class Vehicle:
         p = (0.0, 0.0, z_rest) if initial_position_ned is None else tuple(float(c) for c in initial_position_ned)
         self.body.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
         self.ground.on_ground = False
+        self.ground.take_impulse()  # a placement is no touchdown
         if self.body.pz >= z_rest:
             self.ground.place(self.body)
 
@@ -243,13 +245,15 @@ class Vehicle:
     # --- outputs ---------------------------------------------------------------------------
 
     def snapshot(self) -> VehicleRecord:
-        """Truth now; the forces are those the next step will apply."""
+        """Truth now; the forces are those the next step will apply (but for a touchdown since the last
+        snapshot: GroundContact's impulse, spread over the interval between the two)."""
         t = self.time_s
         rotor_wrench = self._rotor_wrench()
         d = self.disturbance.accel(t)
         b = self.body
         q = b.q
         g = self.gravity
+        omega = (b.wx, b.wy, b.wz)
         if self.ground.on_ground:
             accel_ned: Vec3 = (0.0, 0.0, 0.0)
         else:
@@ -262,13 +266,22 @@ class Vehicle:
                 (f_ned[1] + f_wind[1]) / m,
                 (f_ned[2] + f_wind[2]) / m + g,
             )
+        # a touchdown since the last snapshot (the vehicle may have lifted off again since): its mean
+        # deceleration and levelling rate over the interval
+        impact = self.ground.take_impulse()
+        interval = t - self._snapshot_t
+        if impact is not None and interval > 0.0:
+            (dvx, dvy, dvz), (rx, ry, rz) = impact
+            accel_ned = (accel_ned[0] + dvx / interval, accel_ned[1] + dvy / interval, accel_ned[2] + dvz / interval)
+            omega = (omega[0] + rx / interval, omega[1] + ry / interval, omega[2] + rz / interval)
+        self._snapshot_t = t
         sf = rotate_ned_to_body(q, (accel_ned[0], accel_ned[1], accel_ned[2] - g))
         return VehicleRecord(
             time_s=t,
             p_ned=(b.px, b.py, b.pz),
             v_ned=(b.vx, b.vy, b.vz),
             q=q,
-            omega_frd=(b.wx, b.wy, b.wz),
+            omega_frd=omega,
             specific_force_frd=sf,
             accel_ned=accel_ned,
             on_ground=self.ground.on_ground,

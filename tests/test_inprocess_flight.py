@@ -1,6 +1,7 @@
 """The benchmarks' in-process flight (benchmarks/inprocess_flight.py: the simulator's vehicle and frames
 and the whole Autopilot in one process) flies every airframe: what bench_control times is a vehicle
-holding 3 m (or circling at 3 m), not one that fell or never took off."""
+holding 3 m (or circling at 3 m), not one that fell or never took off. And it lands: the EKF stops where
+the vehicle did (the accelerometer sees the touchdown), so no barometer is refused on the ground."""
 
 from __future__ import annotations
 
@@ -22,3 +23,23 @@ def test_every_airframe_takes_off_and_holds_in_one_process(airframe):
     assert abs(truth.p_ned[2] + 3.0) < 0.15, truth.p_ned
     if flight.airframe.capabilities.hover:
         assert abs(truth.p_ned[0]) < 0.3 and abs(truth.p_ned[1]) < 0.3, truth.p_ned  # over the take-off point
+
+
+@pytest.mark.parametrize("airframe", ALL_AIRFRAMES)
+def test_every_airframe_lands_with_the_estimate_on_the_ground(airframe):
+    flight = InProcessFlight(airframe)
+    flight.airborne(altitude_m=3.0, settle_s=8.0)
+    said: list[str] = []
+    flight.ap.gcs.statustext = lambda severity, text: said.append(text)
+    assert flight.ap.commander.land(flight.ap.t)[0] == 0
+    worst_z = 0.0
+    for _ in range(round(90.0 / 0.004)):
+        flight.period()
+        if flight.vehicle.ground.on_ground:
+            worst_z = max(worst_z, abs(flight.ap.state.pos_ned[2] - flight.vehicle.body.pz))
+        if not flight.ap.commander.status.armed:
+            break
+    assert not flight.ap.commander.status.armed and any("landed" in s for s in said), said
+    flight.run(3.0)  # on the ground, disarmed
+    assert not [s for s in said if "rejected" in s], said
+    assert worst_z < 0.15  # the estimate's height on the ground: GPS-aided, within its accuracy

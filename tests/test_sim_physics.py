@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from airframe_sets import ALL_AIRFRAMES
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
 
 from airframes import load_airframe
 from airframes.output_convention import motor_speed_from_command
@@ -16,6 +18,7 @@ from simulator.actuators import MotorBank, ServoBank
 from simulator.environment import paper000_eq40
 from simulator.rigid_body import RigidBody, RigidBodyState, quat_from_euler, rotate_body_to_ned
 from simulator.sensors import Sensors
+from simulator.torque_vehicle import build_vehicle
 from simulator.vehicle import Vehicle
 
 AF = load_airframe("tilt_tri_2dof")
@@ -194,6 +197,42 @@ def test_landing_levels_the_vehicle_and_keeps_heading() -> None:
     s = v.body.state
     assert s.p_ned[2] == -AF.vehicle.gear_height_m
     np.testing.assert_allclose(s.q, (math.cos(0.35), 0.0, 0.0, math.sin(0.35)), atol=1e-12)
+
+
+@pytest.mark.parametrize("airframe", ALL_AIRFRAMES)
+def test_the_accelerometer_sees_the_touchdown(airframe) -> None:
+    """A drop from 1 m with the motors off, sampled once per control period as the lockstep loop does:
+    the snapshots' accelerations, each held over its period, add up to the velocity change (zero: at rest
+    before, at rest after), the impact included, and their rates to the levelling at touchdown (scipy's
+    rotations as the independent integral); the IMU is then consistent with the motion it reports."""
+    af = load_airframe(airframe)
+    v = build_vehicle(af, initial_position_ned=(0.0, 0.0, -1.0))
+    v.body.vx = 0.3  # sliding too: the impact stops every component
+    q0 = quat_from_euler(0.1, -0.15, 0.7)  # and tilted: the touchdown levels it
+    v.body.qw, v.body.qx, v.body.qy, v.body.qz = q0
+    period = 1.0 / af.autopilot.loop_rate_hz
+    substeps = round(af.simulation.physics_rate_hz / af.autopilot.loop_rate_hz)
+    dv = [0.0, 0.0, 0.0]
+    q = Rotation.from_quat([q0[1], q0[2], q0[3], q0[0]])  # the gyro's integral, as a filter forms it
+    peak = 0.0
+    for _ in range(round(1.5 / period)):
+        r = v.snapshot()
+        for i in range(3):
+            dv[i] += r.accel_ned[i] * period
+        q = q * Rotation.from_rotvec(np.array(r.omega_frd) * period)
+        peak = max(peak, -r.accel_ned[2])
+        for _ in range(substeps):
+            v.step(1.0 / af.simulation.physics_rate_hz)
+    r = v.snapshot()
+    assert v.ground.on_ground and v.ground.touchdowns == 1
+    # from (0.3, 0, 0) to rest: the sum is -0.3 m/s north and 0 down (the fall's g t, then the impact), but
+    # for the touchdown's own period: its snapshot, taken before, holds g over the part spent on the ground
+    assert dv[0] == pytest.approx(-0.3, abs=1e-9) and dv[1] == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 <= dv[2] <= af.vehicle.gravity_mps2 * period + 1e-9  # without the impact: 4.4 m/s
+    assert peak > 100.0  # 4.4 m/s stopped within one 4 ms period: the mean deceleration, ~1100 m/s^2
+    assert v.snapshot().accel_ned == (0.0, 0.0, 0.0)  # taken once: at rest afterwards
+    qw, qx, qy, qz = v.body.qw, v.body.qx, v.body.qy, v.body.qz
+    assert (q.inv() * Rotation.from_quat([qx, qy, qz, qw])).magnitude() < 1e-9  # the levelling, seen by the gyro
 
 
 def test_disturbance_active_only_inside_its_window() -> None:
