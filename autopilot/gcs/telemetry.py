@@ -112,12 +112,16 @@ def attitude_quaternion(ap: Autopilot) -> Any:
 
 @stream("LOCAL_POSITION_NED", 50.0)
 def local_position_ned(ap: Autopilot) -> Any:
+    if not ap.estimator_valid:
+        return None  # PX4 sends it only while the position is valid (xy_valid, v_xy_valid): no raw pre-alignment fix
     s = ap.state
     return ml.MAVLink_local_position_ned_message(ap.time_boot_ms, *s.pos_ned, *s.vel_ned)
 
 
 @stream("GLOBAL_POSITION_INT", 10.0)
 def global_position_int(ap: Autopilot) -> Any:
+    if not ap.estimator_valid:
+        return None  # as LOCAL_POSITION_NED (PX4 publishes a global position only once it is valid)
     s = ap.state
     lat, lon, alt = local_to_global(ap, s.pos_ned)
     rel = int(round(-s.pos_ned[2] * 1000))
