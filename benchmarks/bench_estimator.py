@@ -28,7 +28,7 @@ def measure(seconds: float = 40.0, skip_s: float = 6.0) -> dict[str, float]:
         t_us = k * PERIOD_US
         v.time_s = t_us * 1e-6
         r = v.snapshot()
-        imu, fix = v.sensors.sample(t_us, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
+        imu, fix = v.sensors.sample(t_us, r.q, r.gyro_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         truth = messages.local_truth(t_us, r)
         gps = messages.hil_gps(t_us, fix) if fix is not None else None
         sensor = messages.hil_sensor(t_us, imu)

@@ -106,22 +106,22 @@ def _rotation_vector_between(q0: tuple[float, float, float, float],
 class GroundContact:
     """The ground plane and the vehicle's contact state.
 
-    A touchdown stops the body within one physics step (no gear dynamics). The velocity it takes away is
-    kept as an impulse (m/s, NED) until the next truth snapshot takes it (``take_impulse``): the snapshot
-    reports it as the mean acceleration over its interval, so the accelerometer sees the impact that an
-    integrating IMU's delta velocity would, and a filter that integrates it stops where the vehicle did
-    (without it the EKF kept descending at the touchdown speed and refused the barometer). Likewise the
-    levelling: the rotation it makes (body axes, a rotation vector) is reported as the mean rate over the
-    interval, as an integrating gyro's delta angle would (without it the EKF kept the touchdown's tilt and
-    refused the compass, whose field it then saw inclined wrongly)."""
+    A touchdown stops and levels the body within one physics step (no gear dynamics). What it did is kept
+    until the next truth snapshot takes it (``take_impulse``): the velocity it took away (NED), the
+    attitude at the contact, and the levelling's rotation (body axes, a rotation vector). The snapshot
+    gives the accelerometer the impact as the mean deceleration over its interval, read in the attitude
+    of the contact, and the gyro the levelling over the next interval: impact, then settling on the gear,
+    as an integrating IMU's delta velocity and delta angle would report them. Without them the EKF kept
+    descending at the touchdown speed below the ground and refused the barometer, and after paper 002's
+    tilted spin it kept the tilt and refused the compass."""
 
     def __init__(self, gear_height_m: float, gravity_mps2: float, mass_kg: float) -> None:
         self.z_rest = -float(gear_height_m)
         self.weight = float(mass_kg) * float(gravity_mps2)
         self.on_ground = False
         self.touchdowns = 0
-        self._impulse: tuple[float, float, float] | None = None
-        self._turn: tuple[float, float, float] | None = None
+        self._impulse: tuple[tuple[float, float, float], tuple[float, float, float, float],
+                             tuple[float, float, float]] | None = None
 
     def holds(self, upward_force_n: float) -> bool:
         """True while on the ground and the upward non-gravity force does not exceed the weight."""
@@ -136,21 +136,22 @@ class GroundContact:
         """After a step of free flight: put the body on the ground if it reached it going down."""
         if body.pz >= self.z_rest and body.vz >= 0.0:
             dv = (-body.vx, -body.vy, -body.vz)
-            q_old = (body.qw, body.qx, body.qy, body.qz)
+            q_contact = (body.qw, body.qx, body.qy, body.qz)
             self.place(body)
             self.touchdowns += 1
-            turn = _rotation_vector_between(q_old, (body.qw, body.qx, body.qy, body.qz))
-            old, spin = self._impulse, self._turn
-            self._impulse = dv if old is None else (old[0] + dv[0], old[1] + dv[1], old[2] + dv[2])
-            self._turn = turn if spin is None else (spin[0] + turn[0], spin[1] + turn[1], spin[2] + turn[2])
+            turn = _rotation_vector_between(q_contact, (body.qw, body.qx, body.qy, body.qz))
+            old = self._impulse  # a second touchdown within one snapshot interval (a bounce): add them
+            if old is not None:
+                dv = (old[0][0] + dv[0], old[0][1] + dv[1], old[0][2] + dv[2])
+                q_contact = old[1]
+                turn = (old[2][0] + turn[0], old[2][1] + turn[1], old[2][2] + turn[2])
+            self._impulse = (dv, q_contact, turn)
 
-    def take_impulse(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
-        """What touchdowns did since the last call: the velocity change (NED, m/s) and the levelling's
-        rotation (body FRD, rad), or None."""
-        if self._impulse is None:
-            return None
-        out = (self._impulse, self._turn or (0.0, 0.0, 0.0))
-        self._impulse = self._turn = None
+    def take_impulse(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float],
+                                    tuple[float, float, float]] | None:
+        """What touchdowns did since the last call: the velocity change (NED, m/s), the attitude at the
+        contact (w, x, y, z) and the levelling's rotation (body FRD, rad); None if none."""
+        out, self._impulse = self._impulse, None
         return out
 
     def place(self, body: RigidBody) -> None:

@@ -169,7 +169,7 @@ class SimLoop:
         v.time_s = t * 1e-6  # sim time is the µs counter; no float drift over long runs
         r = v.snapshot()
         out = [messages.local_truth(t, r), messages.actuator_state(t, r)]
-        imu, fix = v.sensors.sample(t, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
+        imu, fix = v.sensors.sample(t, r.q, r.gyro_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         if (t // self.period_us) % messages.SLOW_DIVIDER == 0:
             rtf = self._real_time_factor()
             out.append(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned))

@@ -56,6 +56,7 @@ class TorqueVehicle(Vehicle):
         body.wx, body.wy, body.wz = s.omega_frd
         self.ground.on_ground = False
         self.ground.take_impulse()  # a placement is no touchdown
+        self._pending_turn = None
         if body.pz >= z_rest:
             self.ground.place(body)  # type: ignore[arg-type]
 

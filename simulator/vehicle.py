@@ -40,7 +40,8 @@ class VehicleRecord(NamedTuple):
     v_ned: Vec3
     q: Quat  # body FRD -> NED, (w, x, y, z)
     omega_frd: Vec3
-    specific_force_frd: Vec3  # what an ideal accelerometer reads, m/s^2
+    specific_force_frd: Vec3  # what an ideal accelerometer reads, m/s^2 (a touchdown: GroundContact)
+    gyro_frd: Vec3  # what an ideal gyro reads, rad/s: omega_frd, and a touchdown's levelling (GroundContact)
     accel_ned: Vec3  # d v_ned / dt, m/s^2
     on_ground: bool
     rotor_speed_cmd: tuple[float, ...]  # rad/s, as commanded (before any efficiency fault)
@@ -86,6 +87,7 @@ class Vehicle:
         self.wind = Wind(linear_drag_n_per_m_s)
         self.ground = GroundContact(v.gear_height_m, v.gravity_mps2, v.mass_kg)
         self._snapshot_t = 0.0  # sim time of the last snapshot: the interval a touchdown impulse is spread over
+        self._pending_turn: Vec3 | None = None  # a touchdown's levelling, for the gyro of the next snapshot
         self.sensors = Sensors.for_airframe(airframe, seed)
 
         self.time_s = 0.0
@@ -133,6 +135,7 @@ class Vehicle:
         self.body.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
         self.ground.on_ground = False
         self.ground.take_impulse()  # a placement is no touchdown
+        self._pending_turn = None
         if self.body.pz >= z_rest:
             self.ground.place(self.body)
 
@@ -266,16 +269,21 @@ class Vehicle:
                 (f_ned[1] + f_wind[1]) / m,
                 (f_ned[2] + f_wind[2]) / m + g,
             )
-        # a touchdown since the last snapshot (the vehicle may have lifted off again since): its mean
-        # deceleration and levelling rate over the interval
-        impact = self.ground.take_impulse()
+        # a touchdown since the last snapshot (the vehicle may have lifted off again since): the IMU reads
+        # its impact over this interval, in the attitude of the contact, and its levelling over the next
+        gyro = omega
         interval = t - self._snapshot_t
+        turn = self._pending_turn
+        if turn is not None and interval > 0.0:
+            gyro = (omega[0] + turn[0] / interval, omega[1] + turn[1] / interval, omega[2] + turn[2] / interval)
+            self._pending_turn = None
+        impact = self.ground.take_impulse()
+        imu_q = q
         if impact is not None and interval > 0.0:
-            (dvx, dvy, dvz), (rx, ry, rz) = impact
+            (dvx, dvy, dvz), imu_q, self._pending_turn = impact
             accel_ned = (accel_ned[0] + dvx / interval, accel_ned[1] + dvy / interval, accel_ned[2] + dvz / interval)
-            omega = (omega[0] + rx / interval, omega[1] + ry / interval, omega[2] + rz / interval)
         self._snapshot_t = t
-        sf = rotate_ned_to_body(q, (accel_ned[0], accel_ned[1], accel_ned[2] - g))
+        sf = rotate_ned_to_body(imu_q, (accel_ned[0], accel_ned[1], accel_ned[2] - g))
         return VehicleRecord(
             time_s=t,
             p_ned=(b.px, b.py, b.pz),
@@ -283,6 +291,7 @@ class Vehicle:
             q=q,
             omega_frd=omega,
             specific_force_frd=sf,
+            gyro_frd=gyro,
             accel_ned=accel_ned,
             on_ground=self.ground.on_ground,
             wrench_body=rotor_wrench,

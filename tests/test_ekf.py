@@ -156,7 +156,7 @@ def fly(seconds: float, seed: int = 1, events: Sequence[tuple[float, Callable[[S
             pending.pop(0)[1](v.sensors)
         v.time_s = t
         r = v.snapshot()
-        imu, fix = v.sensors.sample(t_us, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
+        imu, fix = v.sensors.sample(t_us, r.q, r.gyro_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         batch = [link(messages.local_truth(t_us, r)), link(messages.state_quaternion(t_us, r, v.sensors, (0, 0, 0))),
                  link(messages.actuator_state(t_us, r))]
         if fix is not None:

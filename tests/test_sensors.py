@@ -320,7 +320,7 @@ def proposed_batch(loop: object) -> tuple[list[bytes], bytes]:
     r = v.snapshot()
     pack = loop.link.pack  # type: ignore[attr-defined]
     frames = [pack(messages.local_truth(t, r)), pack(messages.actuator_state(t, r))]
-    imu, fix = v.sensors.sample(t, r.q, r.omega_frd, r.specific_force_frd, r.p_ned, r.v_ned)
+    imu, fix = v.sensors.sample(t, r.q, r.gyro_frd, r.specific_force_frd, r.p_ned, r.v_ned)
     if (t // loop.period_us) % messages.SLOW_DIVIDER == 0:  # type: ignore[attr-defined]
         frames.append(pack(messages.state_quaternion(t, r, v.sensors, v.wind.wind_ned)))
         frames.append(pack(messages.sim_status(t, v.faults_active, r.disturbance_active, r.disturbance, 0.0)))

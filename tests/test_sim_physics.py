@@ -203,8 +203,9 @@ def test_landing_levels_the_vehicle_and_keeps_heading() -> None:
 def test_the_accelerometer_sees_the_touchdown(airframe) -> None:
     """A drop from 1 m with the motors off, sampled once per control period as the lockstep loop does:
     the snapshots' accelerations, each held over its period, add up to the velocity change (zero: at rest
-    before, at rest after), the impact included, and their rates to the levelling at touchdown (scipy's
-    rotations as the independent integral); the IMU is then consistent with the motion it reports."""
+    before, at rest after), the impact included, and the gyro's rates to the levelling at touchdown (scipy's
+    rotations as the independent integral); the IMU is then consistent with the motion it reports. The
+    truth's own rates stay the body's (no spike)."""
     af = load_airframe(airframe)
     v = build_vehicle(af, initial_position_ned=(0.0, 0.0, -1.0))
     v.body.vx = 0.3  # sliding too: the impact stops every component
@@ -219,8 +220,9 @@ def test_the_accelerometer_sees_the_touchdown(airframe) -> None:
         r = v.snapshot()
         for i in range(3):
             dv[i] += r.accel_ned[i] * period
-        q = q * Rotation.from_rotvec(np.array(r.omega_frd) * period)
+        q = q * Rotation.from_rotvec(np.array(r.gyro_frd) * period)
         peak = max(peak, -r.accel_ned[2])
+        assert max(map(abs, r.omega_frd)) < 1e-9  # released with no rate, at rest after: the truth has none
         for _ in range(substeps):
             v.step(1.0 / af.simulation.physics_rate_hz)
     r = v.snapshot()
