@@ -277,9 +277,9 @@ class Vehicle:
         if turn is not None and interval > 0.0:
             gyro = (omega[0] + turn[0] / interval, omega[1] + turn[1] / interval, omega[2] + turn[2] / interval)
             self._pending_turn = None
-        impact = self.ground.take_impulse()
+        impact = self.ground.take_impulse() if interval > 0.0 else None  # a second look at one instant: kept
         imu_q = q
-        if impact is not None and interval > 0.0:
+        if impact is not None:
             (dvx, dvy, dvz), imu_q, self._pending_turn = impact
             accel_ned = (accel_ned[0] + dvx / interval, accel_ned[1] + dvy / interval, accel_ned[2] + dvz / interval)
         self._snapshot_t = t
