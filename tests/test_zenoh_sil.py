@@ -62,9 +62,11 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
                     to_1.put(os.urandom(60))
                     to_1.put(b"\xfd\xff" + os.urandom(8))  # a header promising 255 bytes that never come
                 gs.wait_sim_time(2.0, stream)
+                # garbage counted and dropped: SYS_STATUS (1 Hz) reports it once the bus has delivered it all
+                gs.wait_until(lambda: gs.latest["SYS_STATUS"].errors_comm >= bad_before + 20, 10.0,
+                              "the garbage counted in SYS_STATUS", stream)
                 assert not [a for a in acks if a.command == ml.MAV_CMD_NAV_LAND]  # not for us: no answer
                 assert gs.px4_mode == (6, 0) and gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
-                assert gs.latest["SYS_STATUS"].errors_comm >= bad_before + 20  # garbage counted and dropped
                 assert errors(gs, FIRST, None)[0] < 0.05
 
                 # 3. the router vanishes mid-stream: the vehicle holds, says so, UDP stations still hear it
@@ -83,6 +85,9 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
                 # the station's last HEARTBEAT through the bridge is from before the loss (OFFBOARD): goto
                 # decides on the mode it shows, so wait for a fresh one (1 Hz) showing the hold
                 gs.wait_until(lambda: gs.px4_mode == PX4_HOLD, 30, "HOLD through the bridge again")
+                # the bus's routes to the vehicle come back a little after its telemetry: stream a second of
+                # setpoints before asking for OFFBOARD, as a station that has just seen the link return would
+                gs.wait_sim_time(1.0, gs.offboard_stream(lambda t: (SECOND, None)))
                 e_pos, _ = goto(gs, SECOND, timeout_s=30)
                 assert e_pos < 0.05
                 land(gs)
