@@ -77,7 +77,7 @@ class _Plan:
     """The matrices of one structure (every arm live and free: paper 000's own allocation)."""
 
     def __init__(self, arms: list[_Arm], a: np.ndarray, t: np.ndarray, solver: PrioritizedLeastSquares,
-                 decoupled: DecoupledPrioritized | None = None) -> None:
+                 decoupled: DecoupledPrioritized | None = None, nominal: bool = False) -> None:
         self.arms = arms
         self.n_v = a.shape[1]
         self.t_rows = [tuple(float(x) for x in row) for row in t]
@@ -89,10 +89,9 @@ class _Plan:
         self.null_cols = [tuple(float(x) for x in col) for col in null.T]
         self.solver = solver
         self.decoupled = decoupled  # step 4 where the structure splits (DecoupledPrioritized), else None
-        # the arms in order, each with both joints free (weak motors included): v is the arms' C, 3 per arm in order
-        self.free_arms = bool(arms) and all(arm.set.kind == HALF_BALL and arm.offset == 3 * arm.rotor
-                                            for arm in arms) and [arm.rotor for arm in arms] == list(range(len(arms)))
-        # ... and none dead: allocate() also compares the count with the airframe's
+        # the nominal structure (weak motors included): every arm live with both joints free, v = the arms' C in
+        # order, which allocate() writes its outputs out for
+        self.free_arms = nominal
 
 
 @ALLOCATORS.register("reversible_mapping_wpinv")
@@ -182,7 +181,8 @@ class ReversibleMappingAllocator(HealthAware):
             a = np.zeros((6, 0))
             return _Plan(arms, a, np.zeros((0, 6)), PrioritizedLeastSquares([], [], [], self.row_scale, self.levels))
         a = np.hstack(blocks)
-        if health.structure() == nominal_health((2,) * self.n_arms).structure():
+        nominal = health.structure() == nominal_health((2,) * self.n_arms).structure()
+        if nominal:
             t = self.pinv  # eq. (30): the paper's own solution
         else:
             metric = np.zeros((offset, offset))
@@ -192,7 +192,7 @@ class ReversibleMappingAllocator(HealthAware):
         solver = PrioritizedLeastSquares(blocks, [arm.set for arm in arms], [self.f_max] * len(arms),
                                          self.row_scale, self.levels)
         decoupled = DecoupledPrioritized.build(a, arms, self.n_arms, self.f_max, self.row_scale, self.levels)
-        return _Plan(arms, a, t, solver, decoupled)
+        return _Plan(arms, a, t, solver, decoupled, nominal)
 
     def _balance_achieved(self, wrench: tuple[float, ...]) -> list[float]:
         v, _, _, _ = self._solve(wrench, None)
@@ -432,7 +432,7 @@ class ReversibleMappingAllocator(HealthAware):
         u = tuple(wrench)
         v, iterations, exact, self._duals = self._solve(u, self._duals)
         self._saturated = not exact
-        if self._plan.free_arms and len(self._plan.arms) == self.n_arms:  # every arm live and free
+        if self._plan.free_arms:
             return self._outputs_free_arms(wrench, u, v, iterations, exact)
 
         health = self.health
