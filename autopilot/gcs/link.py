@@ -25,6 +25,7 @@ from typing import Any, BinaryIO
 from autopilot.gcs.signing import LinkSigning
 from autopilot.gcs.transport import Peer, Transport
 from mavlink_dialect import mavlink, new_mav
+from mavlink_dialect.fast_packer import FramePacker
 
 SYSID, COMPID = 1, 1  # SYSID: the default; a link's own is GcsLink.sysid
 STATUSTEXT_LEN = 50  # characters in one STATUSTEXT
@@ -37,6 +38,7 @@ class GcsLink:
         self.transports = transports
         self.sysid = sysid
         self.mav = new_mav(sysid, COMPID)
+        self._packer = FramePacker(sysid, COMPID)
         self._parsers: dict[tuple[int, Peer | None], Any] = {}  # peer None: a datagram transport's
         self.tlog = tlog
         self.clock_us = 0
@@ -55,11 +57,27 @@ class GcsLink:
         if self.tlog is not None:
             self.tlog.write(struct.pack(">Q", self.clock_us) + data)
 
-    def send(self, msg: Any) -> None:
-        self.signing.before_send()
-        data = msg.pack(self.mav)
+    def _pack(self, msg: Any) -> bytes:
+        """msg's frame with the link's next sequence number. pymavlink's ``msg.pack`` leaves
+        ``mav.seq`` where it was (its ``MAVLink.send`` counts it), and ground stations count lost frames
+        from the gaps: MAVProxy's link statistics showed 255 lost per frame received. Unsigned frames
+        come from the lean packer (the same bytes, a fraction of the time: tests/test_fast_packer.py);
+        signed ones from pymavlink, which signs."""
+        mav = self.mav
+        if self.signing.enabled:
+            self.signing.before_send()
+            data = msg.pack(mav)
+        else:
+            packer = self._packer
+            packer.seq = mav.seq
+            data = packer.pack(msg)
+        mav.seq = (mav.seq + 1) & 0xFF
         self.tx_frames += 1
         self._log(data)
+        return data
+
+    def send(self, msg: Any) -> None:
+        data = self._pack(msg)
         for t in self.transports:
             t.send(data)
 
@@ -83,10 +101,7 @@ class GcsLink:
         if not variants:
             self.send(msg)
             return
-        self.signing.before_send()
-        data = msg.pack(self.mav)
-        self.tx_frames += 1
-        self._log(data)
+        data = self._pack(msg)
         packed: dict[int, bytes] = {}
         for ti, t in enumerate(self.transports):
             mine = {peer: v for (tj, peer), v in variants.items() if tj == ti}
@@ -97,10 +112,7 @@ class GcsLink:
             for peer, v in mine.items():
                 key = id(v)
                 if key not in packed:
-                    self.signing.before_send()
-                    packed[key] = v.pack(self.mav)
-                    self.tx_frames += 1
-                    self._log(packed[key])
+                    packed[key] = self._pack(v)
                 t.send_to(peer, packed[key])  # type: ignore[attr-defined]
 
     def _parser(self, key: tuple[int, Peer | None]) -> Any:
