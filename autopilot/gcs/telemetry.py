@@ -249,6 +249,7 @@ class TelemetryScheduler:
     def __init__(self) -> None:
         self.interval_us: dict[str, int] = {n: int(1e6 / r) for n, (r, _) in STREAMS.items()}
         self.next_us: dict[str, int] = dict.fromkeys(STREAMS, 0)
+        self._soonest_us = 0  # no stream is due before this: most periods send nothing
 
     def set_interval(self, name: str, interval_us: int | None) -> None:
         """None restores the default; 0 or less disables."""
@@ -256,14 +257,23 @@ class TelemetryScheduler:
             interval_us = int(1e6 / STREAMS[name][0])
         self.interval_us[name] = interval_us
         self.next_us[name] = 0
+        self._soonest_us = 0
 
     def due(self, now_us: int) -> list[tuple[str, Builder]]:
+        if now_us < self._soonest_us:
+            return []
         out = []
+        soonest = None
         for name, (_, fn) in STREAMS.items():
             iv = self.interval_us[name]
-            if iv <= 0 or now_us < self.next_us[name]:
+            if iv <= 0:
                 continue
-            nxt = self.next_us[name] + iv
-            self.next_us[name] = nxt if nxt > now_us else now_us + iv
-            out.append((name, fn))
+            at = self.next_us[name]
+            if now_us >= at:
+                nxt = at + iv
+                at = self.next_us[name] = nxt if nxt > now_us else now_us + iv
+                out.append((name, fn))
+            if soonest is None or at < soonest:
+                soonest = at
+        self._soonest_us = soonest if soonest is not None else 1 << 62  # every stream disabled
         return out
