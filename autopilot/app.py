@@ -135,9 +135,14 @@ class Autopilot:
         return ml.MAV_LANDED_STATE_IN_AIR
 
     def make_estimator(self, name: str) -> Any:
-        """A new estimator of that registered name (home with its altitude: the EKF's baro datum)."""
+        """A new estimator of that registered name (home with its altitude: the EKF's baro datum).
+        One that can split its period (``settle_later``, the EKF) leaves what the control step does not
+        read for serve(); any other (the truth, a plug-in) does all its work as its messages come."""
         cfg = self.airframe.autopilot.estimator
-        return ESTIMATORS.create(name, self.airframe, cfg, seed=self._seed, home_lat_lon=self.home)
+        est = ESTIMATORS.create(name, self.airframe, cfg, seed=self._seed, home_lat_lon=self.home)
+        if hasattr(est, "settle_later"):
+            est.settle_later = True
+        return est
 
     def select_estimator(self, name: str) -> None:
         """EST_TYPE, disarmed: the new estimator starts from nothing (the EKF aligns again)."""
@@ -277,6 +282,9 @@ class Autopilot:
         the services' tick hooks. What they decide (a new goal, a failsafe, a disarm) reaches the next
         control step, one period later than the state it was decided on, as in any loop where the
         decisions run after the actuation they steer. What it sends leaves in one datagram per station."""
+        settle = getattr(self.estimator, "settle", None)
+        if settle is not None:
+            settle()  # the EKF's covariance and fusion: after the actuators left, before anything reports it
         with self.gcs.batch():
             self._serve(time_usec)
 

@@ -9,6 +9,9 @@ Per HIL_SENSOR (every control period; dt from time_usec, a repeated or older sta
 predict with the IMU; accumulate the barometer and magnetometer readings; every
 ``baro_decimation`` / ``mag_decimation`` periods queue their averaged measurement; then fuse at most
 one queued measurement group (two when more than two wait), so no tick carries every update.
+In the autopilot (``settle_later``) HIL_SENSOR predicts the nominal state only, which is what the
+control step reads; the covariance's prediction and the fusion wait for ``settle()``, which the
+autopilot calls once the period's actuators have left: the lockstep simulator does not wait for them.
 
 Measurements and the choices made:
 
@@ -135,6 +138,8 @@ class EkfEstimator:
     def __init__(self, airframe: Airframe, config: dict[str, Any], seed: int = 0,
                  home_lat_lon: tuple[float, ...] = (47.397742, 8.545594), home_alt_m: float = 0.0) -> None:
         """``home_lat_lon`` (deg) may carry the home altitude (m AMSL) as a third element."""
+        self.settle_later = False  # True: on_hil_sensor predicts the state only, the rest waits for settle()
+        self._unsettled = False
         tn = EkfTuning.from_airframe(airframe, config)
         self.tuning = tn
         self._lat0, self._lon0 = float(home_lat_lon[0]), float(home_lat_lon[1])
@@ -196,6 +201,7 @@ class EkfEstimator:
         last = self._t_us
         if last is not None and t_us <= last:
             return  # the same tick again (a resent HIL_SENSOR) or a stale one
+        self.settle()  # the previous period's, if serve() has not run
         gx, gy, gz = float(msg.xgyro), float(msg.ygyro), float(msg.zgyro)
         ax, ay, az = float(msg.xacc), float(msg.yacc), float(msg.zacc)
         if not (math.isfinite(gx + gy + gz + ax + ay + az) and abs(gx) + abs(gy) + abs(gz) < 1e3):
@@ -219,8 +225,8 @@ class EkfEstimator:
         kf = self._kf
         dt = min((t_us - last) * 1e-6, 0.1) if last is not None else self._period_us * 1e-6
         pg, pa = self._prev_gyro, self._prev_accel
-        kf.predict(0.5 * (pg[0] + gx) - kf.bgx, 0.5 * (pg[1] + gy) - kf.bgy, 0.5 * (pg[2] + gz) - kf.bgz,
-                   0.5 * (pa[0] + ax) - kf.bax, 0.5 * (pa[1] + ay) - kf.bay, 0.5 * (pa[2] + az) - kf.baz, dt)
+        kf.predict_state(0.5 * (pg[0] + gx) - kf.bgx, 0.5 * (pg[1] + gy) - kf.bgy, 0.5 * (pg[2] + gz) - kf.bgz,
+                         0.5 * (pa[0] + ax) - kf.bax, 0.5 * (pa[1] + ay) - kf.bay, 0.5 * (pa[2] + az) - kf.baz, dt)
         self._prev_gyro, self._prev_accel = (gx, gy, gz), (ax, ay, az)
         self._omega = (gx - kf.bgx, gy - kf.bgy, gz - kf.bgz)
         tick = self._tick = self._tick + 1
@@ -246,8 +252,26 @@ class EkfEstimator:
             self._mag_acc, self._mag_n = [0.0, 0.0, 0.0], 0
         if self._on_ground and tick % tn.zupt_decimation == 7 % tn.zupt_decimation:
             jobs.append((JOB_ZUPT, ()))
+        self._unsettled = True
+        if not self.settle_later:
+            self.settle()
+
+    def settle(self) -> None:
+        """The rest of the last HIL_SENSOR's period, which its control step does not read: the
+        covariance's prediction, aiding supervision, the fusion of one queued group, symmetrising.
+        With ``settle_later`` the autopilot calls it after the period's actuators have left (serve),
+        so a correction reaches the controllers one period after its measurement (4 ms; PX4's EKF2
+        fuses on a horizon 100+ ms behind and blends the corrections into its output over
+        EKF2_TAU_POS): the filter's own sequence is the same either way. Called again before the next
+        period's input, whoever forgets it."""
+        if not self._unsettled:
+            return
+        self._unsettled = False
+        kf, fu, tick = self._kf, self._fusion, self._tick
+        kf.propagate_covariance()
         if tick % SUPERVISE_EVERY == 17:
-            self._supervise_aiding(t_us)
+            self._supervise_aiding(fu.t_us)
+        jobs = fu.jobs
         if jobs:
             fu.run_one()
             if len(jobs) > 2:
@@ -257,6 +281,7 @@ class EkfEstimator:
 
     def on_hil_gps(self, msg: Any) -> None:
         """Queue a usable fix (3D, accuracy within gps_max_eph_m / gps_max_epv_m) for fusion."""
+        self.settle()  # after the previous period's fusion, as without settle_later
         tn = self.tuning
         eph, epv = int(msg.eph), int(msg.epv)
         usable = (int(msg.fix_type) >= 3 and eph < UNKNOWN and eph * 0.01 <= tn.gps_max_eph_m

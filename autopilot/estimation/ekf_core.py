@@ -99,17 +99,26 @@ class ErrorStateKF:
         # running sum of every correction injected (or reset) per error state: lets a delayed or
         # deferred measurement's innovation be moved to the current estimate (see ekf.py)
         self.corrections = [0.0] * N_STATES
-        self.P = np.zeros((N_STATES, N_STATES))
+        self._P = np.zeros((N_STATES, N_STATES))
         self._F = np.eye(N_STATES)
         self._F_flat = self._F.reshape(-1)
         self._FT = self._F.T
         self._A = np.empty((N_STATES, N_STATES))
         self._T = np.empty((N_STATES, N_STATES))
         self._f_idx = _f_indices()
-        self._P_diag = self.P.reshape(-1)[:: N_STATES + 1]
+        self._P_diag = self._P.reshape(-1)[:: N_STATES + 1]
         self._q_density = np.array(q_density, dtype=float)
         self._q_dt = -1.0
         self._q_step = np.zeros(N_STATES)
+        self.pending_f: tuple[float, ...] | None = None  # predict_state's F (its parts), until propagated
+
+    @property
+    def P(self) -> np.ndarray:
+        """The error covariance, with a step predict_state left pending applied first: whoever reads or
+        updates it sees the covariance of the current state."""
+        if self.pending_f is not None:
+            self.propagate_covariance()
+        return self._P
 
     # --- state ----------------------------------------------------------------------------------
 
@@ -144,6 +153,15 @@ class ErrorStateKF:
 
     def predict(self, wx: float, wy: float, wz: float, fx: float, fy: float, fz: float, dt: float) -> None:
         """Advance by dt with bias-corrected body rate omega (rad/s) and specific force f (m/s^2)."""
+        self.predict_state(wx, wy, wz, fx, fy, fz, dt)
+        self.propagate_covariance()
+
+    def predict_state(self, wx: float, wy: float, wz: float, fx: float, fy: float, fz: float, dt: float) -> None:
+        """The nominal state's half of predict (what a control step reads); the covariance's half,
+        F P F^T + Q with this step's F, waits in ``pending_f`` for propagate_covariance. One step at a
+        time: a second prediction before the covariance has moved would lose the first's F."""
+        if self.pending_f is not None:
+            self.propagate_covariance()
         hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
         h2 = hx * hx + hy * hy + hz * hz
         c = 1.0 - 0.5 * h2
@@ -173,14 +191,23 @@ class ErrorStateKF:
         self.pd += 0.5 * (vd + nvd) * dt
         self.vn, self.ve, self.vd = nvn, nve, nvd
 
-        # covariance: F P F^T + Q
+        # what F of this step is made of: the mean attitude over it, the specific force in NED
+        self.pending_f = (m00, m01, m02, m10, m11, m12, m20, m21, m22, an, ae, ad, dt)
+
+    def propagate_covariance(self) -> None:
+        """P <- F P F^T + Q for the step predict_state took (nothing when there is none)."""
+        pending = self.pending_f
+        if pending is None:
+            return
+        self.pending_f = None
+        m00, m01, m02, m10, m11, m12, m20, m21, m22, an, ae, ad, dt = pending
         a, b, cc = -dt * m00, -dt * m01, -dt * m02
         d, e, f = -dt * m10, -dt * m11, -dt * m12
         g, h, i = -dt * m20, -dt * m21, -dt * m22
         sx, sy, sz = an * dt, ae * dt, ad * dt
         self._F_flat[self._f_idx] = (a, b, cc, d, e, f, g, h, i, a, b, cc, d, e, f, g, h, i,
                                      sz, -sy, -sz, sx, sy, -sx, dt, dt, dt)
-        P = self.P
+        P = self._P
         np.matmul(self._F, P, out=self._A)
         np.matmul(self._A, self._FT, out=P)
         if dt != self._q_dt:
