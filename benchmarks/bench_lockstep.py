@@ -36,7 +36,7 @@ def measure(airframe: str = "tilt_tri_2dof", hover_sim_s: float = 16.0) -> dict[
         with SilSession(speed="max", seed=0, airframe=airframe, log=log) as (sil, gs):
             ensure_airborne(gs, 2.0)  # holding, or circling for the vehicle that cannot hover
             t0, w0 = gs.t, time.monotonic()
-            gs.wait_sim_time(t0 + hover_sim_s)
+            gs.wait_sim_time(hover_sim_s)  # a duration of vehicle time
             rtf = (gs.t - t0) / (time.monotonic() - w0)
         log.seek(0)
         costs = {}

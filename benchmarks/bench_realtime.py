@@ -31,7 +31,7 @@ def measure(seconds: float = 600.0, airframe: str = "tilt_tri_2dof", rt_priority
             ensure_airborne(gs, 2.0)
             end = time.monotonic() + seconds
             while time.monotonic() < end:
-                gs.wait_sim_time(gs.t + 1.0)
+                gs.wait_sim_time(1.0)  # a duration of vehicle time
         log.seek(0)
         text = log.read()
     out: dict[str, str] = {}
