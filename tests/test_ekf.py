@@ -134,8 +134,10 @@ PLAN: tuple[tuple[float, tuple[float, float, float], float, tuple[float, float, 
 
 
 def fly(seconds: float, seed: int = 1, events: Sequence[tuple[float, Callable[[Sensors], None]]] = (),
-        config: dict[str, Any] | None = None, plan: Sequence[Any] = PLAN) -> tuple[list[Sample], EkfEstimator]:
-    """Take off at 2 s and fly ``plan`` on the truth; the EKF runs on the sensors alongside."""
+        config: dict[str, Any] | None = None, plan: Sequence[Any] = PLAN,
+        batches: list[list[Any]] | None = None) -> tuple[list[Sample], EkfEstimator]:
+    """Take off at 2 s and fly ``plan`` on the truth; the EKF runs on the sensors alongside (each
+    period's messages appended to ``batches`` when given)."""
     af = realistic()
     v = build_vehicle(af, seed)
     v.sensors = Sensors.for_airframe(af, seed)  # the lead's vehicle.py change, made here
@@ -163,6 +165,8 @@ def fly(seconds: float, seed: int = 1, events: Sequence[tuple[float, Callable[[S
             batch.append(link(hil_gps(t_us, fix)))
         batch.append(link(messages.hil_sensor(t_us, imu)))
         feed(ekf, batch)
+        if batches is not None:
+            batches.append(batch)
         est = ekf.filter_estimate(t)  # the state its covariance describes (estimate() adds the output lag)
         truth = VehicleState(t, r.p_ned, r.v_ned, r.q, quat_to_euler(r.q), r.omega_frd, r.on_ground, r.rotor_speed)
         if not armed and t >= plan[0][0]:
@@ -569,6 +573,40 @@ def test_sensors_and_filter_are_bit_reproducible() -> None:
     assert [s.est for s in a] == [s.est for s in b]
     assert np.array_equal(ekf_a.covariance(), ekf_b.covariance())
     assert [s.est for s in a] != [s.est for s in c]
+
+
+def test_settling_later_runs_the_same_filter() -> None:
+    """The autopilot's split (settle_later: HIL_SENSOR predicts the state, settle() in serve does the
+    covariance and the fusion) is the same filter, bit for bit, as the whole period at once, whether
+    settle() comes after each period or is left to the next period's messages; in between, the
+    control step reads the predicted state (a fusion of that period not yet in it)."""
+    batches: list[list[Any]] = []
+    fly(12.0, seed=3, batches=batches)  # alignment, the first fix, take-off and legs: every kind of fusion
+    af = realistic()
+    whole = EkfEstimator(af, {"name": "ekf"})
+    split = EkfEstimator(af, {"name": "ekf"})
+    lazy = EkfEstimator(af, {"name": "ekf"})
+    split.settle_later = lazy.settle_later = True
+    held = 0
+    for k, batch in enumerate(batches):
+        t = k * PERIOD_US * 1e-6
+        feed(whole, batch)
+        feed(split, batch)
+        feed(lazy, batch)
+        before = split.filter_estimate(t)
+        assert lazy.filter_estimate(t) == before, k  # last period settled by this one's messages, not this one
+        split.settle()
+        assert split.filter_estimate(t) == whole.filter_estimate(t), k
+        held += before != whole.filter_estimate(t)
+        if k % 50 == 0:
+            assert np.array_equal(split.covariance(), whole.covariance()), k
+    # the fusions (GPS 10 Hz x 2, baro 25 Hz, heading 10 Hz, resets) really waited for settle(); on the
+    # other periods the control step read the very state the period ends with
+    assert 100 < held < len(batches) / 2
+    lazy.settle()
+    assert lazy.filter_estimate(t) == whole.filter_estimate(t)
+    assert np.array_equal(lazy.covariance(), whole.covariance())
+    assert whole.status() == split.status() == lazy.status()
 
 
 def test_cost_per_step_is_reported(flight: tuple[list[Sample], EkfEstimator]) -> None:
