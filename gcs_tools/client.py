@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import select
 import socket
 import time
 from collections.abc import Callable
@@ -16,6 +17,7 @@ from typing import Any
 
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect import mavutil_connection
+from mavlink_dialect.fast_parser import FastParser
 
 PX4_OFFBOARD = (6, 0)
 PX4_HOLD = (4, 3)
@@ -50,6 +52,9 @@ class GroundStation:
             with contextlib.suppress(OSError):
                 port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         self.link_timeout = link_timeout_s
+        # UDP (udpin/udpout): pump() decodes its datagrams itself while the link is unsigned
+        self._datagrams = FastParser(None, self.conn.mav) if isinstance(port, socket.socket) and hasattr(
+            self.conn, "udp_server") else None
         self.latest: dict[str, Any] = {}
         self.statustexts: list[str] = []
         self._chunks: dict[int, dict[int, str]] = {}
@@ -67,6 +72,8 @@ class GroundStation:
 
     def pump(self, timeout_s: float = 0.05) -> int:
         """Read every pending message (waiting up to timeout_s for the first); returns how many."""
+        if self._datagrams is not None and self.conn.mav.signing.secret_key is None:
+            return self._pump_datagrams(timeout_s)
         n = 0
         msg = self.conn.recv_match(blocking=True, timeout=timeout_s) if timeout_s > 0 else self.conn.recv_match()
         while msg is not None:
@@ -74,6 +81,35 @@ class GroundStation:
             n += 1
             msg = self.conn.recv_match(blocking=False)
         return n
+
+    def _pump_datagrams(self, timeout_s: float) -> int:
+        """pump() on an unsigned UDP link: each datagram parsed whole by the lean decoder (pymavlink's
+        fields, a third of its time: tests/test_fast_parser.py), then handed to mavutil's own bookkeeping
+        (its latest messages, the vehicle's ids, the sequence-gap loss count). At --speed max this
+        station's parsing competes with the simulator and the autopilot for two cores. A partial frame at
+        a datagram's end is dropped, not joined to the next datagram (UDP carries whole frames)."""
+        conn, parser = self.conn, self._datagrams
+        sock = conn.port
+        if timeout_s > 0 and not select.select([sock], [], [], timeout_s)[0]:
+            return 0
+        n = 0
+        while True:
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+                return n
+            if conn.udp_server:  # as mavutil's mavudp.recv: the address replies go to
+                conn.clients.add(addr)
+                conn.clients_last_alive[addr] = time.time()
+            elif conn.broadcast:
+                conn.last_address = addr
+            if conn.first_byte:
+                conn.auto_mavlink_version(data)  # as mavutil does with a link's first bytes
+            for msg in parser.parse_buffer(data):
+                conn.post_message(msg)
+                self._on(msg)
+                n += 1
+            parser.buf.clear()
 
     def _on(self, msg: Any) -> None:
         kind = msg.get_type()
@@ -140,6 +176,8 @@ class GroundStation:
                 raise GcsError(f"link silent for {self.link_timeout:.0f} s while waiting for {what}")
 
     def wait_sim_time(self, seconds: float, each: Callable[[], None] | None = None) -> None:
+        """Let ``seconds`` more of vehicle time pass (a duration from now, not a time stamp to wait for),
+        calling ``each`` at every message batch meanwhile."""
         end = self.t + seconds
         self.wait_until(lambda: self.t >= end, seconds + 5.0, f"{seconds:.1f} s to pass", each)
 

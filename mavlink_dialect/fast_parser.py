@@ -66,9 +66,18 @@ def _build(plan: _Plan, payload: bytes, frame: bytes) -> Any:
     return msg
 
 
+def plannable(cls: Any) -> bool:
+    """A type whose payload is numbers only: char[] fields are pymavlink's to decode (str, trimmed)."""
+    fmt = cls.unpacker.format
+    return "s" not in fmt and "c" not in fmt
+
+
 class FastParser:
-    def __init__(self, fast_types: Iterable[Any], fallback: Any) -> None:
-        self.plans = {cls.id: _Plan(cls) for cls in fast_types}
+    def __init__(self, fast_types: Iterable[Any] | None, fallback: Any) -> None:
+        """``fast_types``: the message classes decoded here; None: every type with numbers only, each
+        planned when its first frame comes (a ground station's telemetry: tens of types)."""
+        self.every_type = fast_types is None
+        self.plans: dict[int, _Plan | None] = {cls.id: _Plan(cls) for cls in fast_types or ()}
         self.fallback = fallback  # a pymavlink MAVLink object for everything else
         self.buf = bytearray()
 
@@ -103,6 +112,8 @@ class FastParser:
                 i = j + 1  # resynchronise on the next marker
                 continue
             plan = self.plans.get(msg_id)
+            if plan is None and self.every_type and msg_id not in self.plans:
+                plan = self.plans[msg_id] = _Plan(cls) if plannable(cls) else None
             if plan is None or incompat & 1:  # not hot, or signed: pymavlink decides
                 out.extend(self.fallback.parse_buffer(frame) or [])
             else:

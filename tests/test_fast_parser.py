@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect import new_mav
-from mavlink_dialect.fast_parser import FastParser
+from mavlink_dialect.fast_parser import FastParser, plannable
 
 HOT = [ml.MAVLink_hil_sensor_message, ml.MAVLink_hil_state_quaternion_message, ml.MAVLink_tri_local_truth_message,
        ml.MAVLink_tri_actuator_state_message, ml.MAVLink_hil_actuator_controls_message]
@@ -68,3 +68,36 @@ def test_same_messages_as_pymavlink(data):
     good = [fields(m) for m in got if m.get_type() != "BAD_DATA"]
     expected = [fields(m) for m in new_mav(1, 1).parse_buffer(b"".join(frames))]
     assert good == expected
+
+
+NUMERIC_TYPES = sorted((cls for cls in ml.mavlink_map.values() if plannable(cls)), key=lambda c: c.id)
+
+
+def raw_frame(cls, payload: bytes, seq: int) -> bytes:
+    """pymavlink's own framing of a raw payload (trailing zeros trimmed, CRC_EXTRA in the checksum)."""
+    msg = cls.__new__(cls)
+    ml.MAVLink_message.__init__(msg, cls.id, cls.msgname)
+    mav = new_mav(7, 42)
+    mav.seq = seq
+    return bytes(msg._pack(mav, cls.crc_extra, payload))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_every_numeric_type_decodes_as_pymavlink_does(data):
+    """The ground station's mode (FastParser(None, ...)): any type without char fields, planned when first
+    seen, gives pymavlink's fields, ids and sequence; a type with char fields goes to pymavlink itself."""
+    picks = [data.draw(st.sampled_from(NUMERIC_TYPES + [ml.MAVLink_statustext_message])) for _ in range(6)]
+    frames = []
+    for k, cls in enumerate(picks):
+        size = cls.unpacker.size
+        payload = data.draw(st.binary(min_size=size, max_size=size))
+        if cls is ml.MAVLink_statustext_message:
+            payload = bytes([4]) + b"char fields".ljust(50, b"\0") + bytes(size - 51)
+        frames.append(raw_frame(cls, payload, k * 51 % 256))
+    fast = FastParser(None, new_mav(1, 1))
+    got = [m for f in frames for m in fast.parse_buffer(f)]
+    expected = [m for f in frames for m in new_mav(1, 1).parse_buffer(f) or []]
+    assert [fields(m) for m in got] == [fields(m) for m in expected]
+    assert [m.get_seq() for m in got] == [m.get_seq() for m in expected]
+    assert [bytes(m.get_msgbuf()) for m in got] == frames
