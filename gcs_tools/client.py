@@ -73,7 +73,7 @@ class GroundStation:
     def pump(self, timeout_s: float = 0.05) -> int:
         """Read every pending message (waiting up to timeout_s for the first); returns how many."""
         if self._datagrams is not None and self.conn.mav.signing.secret_key is None:
-            return self._pump_datagrams(timeout_s)
+            return self._pump_datagrams(self._datagrams, timeout_s)
         n = 0
         msg = self.conn.recv_match(blocking=True, timeout=timeout_s) if timeout_s > 0 else self.conn.recv_match()
         while msg is not None:
@@ -82,13 +82,13 @@ class GroundStation:
             msg = self.conn.recv_match(blocking=False)
         return n
 
-    def _pump_datagrams(self, timeout_s: float) -> int:
+    def _pump_datagrams(self, parser: FastParser, timeout_s: float) -> int:
         """pump() on an unsigned UDP link: each datagram parsed whole by the lean decoder (pymavlink's
         fields, a third of its time: tests/test_fast_parser.py), then handed to mavutil's own bookkeeping
         (its latest messages, the vehicle's ids, the sequence-gap loss count). At --speed max this
         station's parsing competes with the simulator and the autopilot for two cores. A partial frame at
         a datagram's end is dropped, not joined to the next datagram (UDP carries whole frames)."""
-        conn, parser = self.conn, self._datagrams
+        conn = self.conn
         sock = conn.port
         if timeout_s > 0 and not select.select([sock], [], [], timeout_s)[0]:
             return 0
