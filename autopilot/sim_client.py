@@ -51,7 +51,10 @@ class SimLinkLost(SimLinkError):
         self.reason = reason
 
 
-SPIN_S = 0.00025  # poll this long, and only while the last wait was shorter: --speed max, never a paced run
+# poll this long, and only while the last wait was shorter: --speed max, never a paced run (its waits are
+# most of a period). 1 ms as the simulator's: with 0.25 ms, an hour when this VM runs at half speed pushed
+# the simulator's answers past it, and every wait became a sleep with a wake-up of up to a millisecond
+SPIN_S = 0.001
 
 
 def _new_parser() -> FastParser:
