@@ -438,9 +438,10 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
         summary += f", bus frames dropped {bus_dropped}"
     if runner.stats is not None:
         summary += f", {runner.stats.summary()}"
-    print(summary, file=sys.stderr, flush=True)
-    if runner.costs.periods:
-        print(f"tri-autopilot: {runner.costs.report()}", file=sys.stderr, flush=True)
+    # one write per line (see simulator/main.py): the simulator writes its summary to the same log now
+    lines = summary + "\n" + (f"tri-autopilot: {runner.costs.report()}\n" if runner.costs.periods else "")
+    sys.stderr.write(lines)
+    sys.stderr.flush()
     return rc
 
 

@@ -229,7 +229,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         loop.run()
     finally:
         link.close()
-        print(loop.summary(), file=sys.stderr, flush=True)
+        # one write per line: under PYTHONUNBUFFERED print() writes the text and its newline apart, and the
+        # autopilot's lines, written to the same log at the same moment, landed in between
+        sys.stderr.write(loop.summary() + "\n")
+        sys.stderr.flush()
     return 0
 
 
