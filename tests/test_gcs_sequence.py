@@ -25,18 +25,23 @@ KEY = bytes(range(32))
 
 
 class Capture:
-    """A transport that keeps what it is given, and can address one peer (for send_variants)."""
+    """A transport that keeps what it is given, and what each of its peers receives (for send_variants)."""
 
     datagrams = True
 
-    def __init__(self) -> None:
+    def __init__(self, peers: tuple[Any, ...] = ()) -> None:
         self.sent: list[bytes] = []
+        self.to: dict[Any, list[bytes]] = {p: [] for p in peers}
 
     def send(self, data: bytes, exclude: set[Any] | None = None) -> None:
         self.sent.append(bytes(data))
+        for p, got in self.to.items():
+            if not exclude or p not in exclude:
+                got.append(bytes(data))
 
     def send_to(self, peer: Any, data: bytes) -> None:
         self.sent.append(bytes(data))
+        self.to[peer].append(bytes(data))
 
 
 def messages(n: int) -> list[Any]:
@@ -70,18 +75,23 @@ def test_unsigned_frames_are_pymavlinks_send_byte_for_byte() -> None:
     assert link.tx_frames == 600
 
 
-def test_variants_take_their_own_sequence_numbers() -> None:
-    cap = Capture()
+def test_every_peer_sees_a_whole_sequence_with_variants() -> None:
+    """A HEARTBEAT variant (ArduPilot's mode number for a MAVProxy) replaces the frame for its peer, under
+    the same number: the peer that gets the variant and the peers that get the original both count on."""
+    ardupilot, px4 = ("127.0.0.1", 14551), ("127.0.0.1", 14552)
+    cap = Capture((ardupilot, px4))
     link = GcsLink([cap])  # type: ignore[list-item]
-    peer = ("127.0.0.1", 14551)
     for k in range(300):
+        link.send(ml.MAVLink_attitude_message(k, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0))
         hb = ml.MAVLink_heartbeat_message(ml.MAV_TYPE_TRICOPTER, ml.MAV_AUTOPILOT_GENERIC, 1, k, 3, 3)
         variant = ml.MAVLink_heartbeat_message(ml.MAV_TYPE_TRICOPTER, ml.MAV_AUTOPILOT_GENERIC, 1, 4, 3, 3)
-        link.send_variants(hb, {(0, peer): variant})
-    parser = new_mav(255, 190)
-    seqs = [m.get_seq() for d in cap.sent for m in parser.parse_buffer(d) or []]
-    assert len(seqs) == 600
-    assert seqs == [k % 256 for k in range(600)]
+        link.send_variants(hb, {(0, ardupilot): variant})
+    for peer, custom_mode in ((ardupilot, lambda k: 4), (px4, lambda k: k)):
+        parser = new_mav(255, 190)
+        got = [m for d in cap.to[peer] for m in parser.parse_buffer(d) or []]
+        assert [m.get_seq() for m in got] == [k % 256 for k in range(600)], peer
+        assert [m.custom_mode for m in got if m.get_type() == "HEARTBEAT"] == [custom_mode(k) for k in range(300)]
+    assert link.tx_frames == 900  # the variants are frames of their own (and in the tlog)
 
 
 @pytest.mark.parametrize("n", [1, 255, 256, 700])

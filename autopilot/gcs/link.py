@@ -57,13 +57,16 @@ class GcsLink:
         if self.tlog is not None:
             self.tlog.write(struct.pack(">Q", self.clock_us) + data)
 
-    def _pack(self, msg: Any) -> bytes:
+    def _pack(self, msg: Any, instead_of_last: bool = False) -> bytes:
         """msg's frame with the link's next sequence number. pymavlink's ``msg.pack`` leaves
         ``mav.seq`` where it was (its ``MAVLink.send`` counts it), and ground stations count lost frames
         from the gaps: MAVProxy's link statistics showed 255 lost per frame received. Unsigned frames
         come from the lean packer (the same bytes, a fraction of the time: tests/test_fast_packer.py);
-        signed ones from pymavlink, which signs."""
+        signed ones from pymavlink, which signs. ``instead_of_last``: a variant of the frame packed just
+        before, for the peers that do not get that one, under its number (each peer's sequence stays whole)."""
         mav = self.mav
+        if instead_of_last:
+            mav.seq = (mav.seq - 1) & 0xFF
         if self.signing.enabled:
             self.signing.before_send()
             data = msg.pack(mav)
@@ -112,7 +115,7 @@ class GcsLink:
             for peer, v in mine.items():
                 key = id(v)
                 if key not in packed:
-                    packed[key] = self._pack(v)
+                    packed[key] = self._pack(v, instead_of_last=True)
                 t.send_to(peer, packed[key])  # type: ignore[attr-defined]
 
     def _parser(self, key: tuple[int, Peer | None]) -> Any:
