@@ -38,9 +38,12 @@ class _Plan:
         namespace: dict[str, Any] = {}
         exec(f"def fields(t):\n    return {{{body}}}\n", namespace)  # noqa: S102 (our own text)
         self.fields = namespace["fields"]
-        # what pymavlink's decode sets besides the fields and the header, the same for every frame
+        # what pymavlink's decode sets besides the fields and the header, the same for every frame (the instance
+        # field: mavutil keeps a multi-instance type's latest per instance by it); its _payload and _crc, which
+        # mavutil never reads, are left None
         self.constant = {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname,
-                         "_signed": False, "_link_id": None, "_instances": None, "_instance_field": None}
+                         "_signed": False, "_link_id": None, "_instances": None,
+                         "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
 
 
 _CRC_EXTRA_BYTES = [bytes((k,)) for k in range(256)]

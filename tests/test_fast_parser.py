@@ -101,3 +101,11 @@ def test_every_numeric_type_decodes_as_pymavlink_does(data):
     assert [fields(m) for m in got] == [fields(m) for m in expected]
     assert [m.get_seq() for m in got] == [m.get_seq() for m in expected]
     assert [bytes(m.get_msgbuf()) for m in got] == frames
+    assert [private(m) for m in got] == [private(m) for m in expected]  # the instance field mavutil files by
+
+
+def private(m):
+    """What pymavlink's decode sets on a message besides its fields, header and frame (and _payload and _crc,
+    which the lean parser leaves None: nothing in mavutil reads them)."""
+    skip = ("_header", "_msgbuf", "_payload", "_crc")
+    return {k: v for k, v in vars(m).items() if k.startswith("_") and k not in skip}
