@@ -7,6 +7,7 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import autopilot.app  # noqa: F401  (every stream the autopilot sends: its modules register them as they load)
 from autopilot.gcs.telemetry import STREAMS, TelemetryScheduler
 
 
