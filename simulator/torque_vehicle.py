@@ -54,11 +54,7 @@ class TorqueVehicle(Vehicle):
         body.vx, body.vy, body.vz = s.v_ned
         body.qw, body.qx, body.qy, body.qz = s.q
         body.wx, body.wy, body.wz = s.omega_frd
-        self.ground.on_ground = False
-        self.ground.take_impulse()  # a placement is no touchdown
-        self._pending_turn = None
-        if body.pz >= z_rest:
-            self.ground.place(body)  # type: ignore[arg-type]
+        self._placed(body)
 
     def set_hover_speed(self, speed_rad_s: float) -> None:
         self.set_rotor_speeds([speed_rad_s] * self.n_arms)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from airframes.schema import Airframe, ServoSpec
 from simulator.actuators import MotorBank, ServoBank
@@ -133,11 +133,16 @@ class Vehicle:
         z_rest = self.ground.z_rest
         p = (0.0, 0.0, z_rest) if initial_position_ned is None else tuple(float(c) for c in initial_position_ned)
         self.body.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
+        self._placed(self.body)
+
+    def _placed(self, body: Any) -> None:
+        """After reset put the body somewhere: airborne, or on the ground if at or below its resting
+        height; what a touchdown had left for the IMU is forgotten (a placement is no touchdown)."""
         self.ground.on_ground = False
-        self.ground.take_impulse()  # a placement is no touchdown
+        self.ground.take_impulse()
         self._pending_turn = None
-        if self.body.pz >= z_rest:
-            self.ground.place(self.body)
+        if body.pz >= self.ground.z_rest:
+            self.ground.place(body)
 
     def rotor_thrust_axes(self) -> list[Vec3]:
         """Each rotor's thrust direction now (body axes)."""

@@ -243,6 +243,9 @@ def circle_status(ap: Autopilot) -> Any:
         math.nan if goal is None else float(goal.radius_m), step)
 
 
+NEVER_US = 1 << 62  # a due time no clock reaches
+
+
 class TelemetryScheduler:
     """Due-time per stream, in autopilot microseconds. Interval 0 / negative rate disables."""
 
@@ -263,7 +266,7 @@ class TelemetryScheduler:
         if now_us < self._soonest_us:
             return []
         out = []
-        soonest = None
+        soonest = NEVER_US  # stays so when every stream is disabled
         for name, (_, fn) in STREAMS.items():
             iv = self.interval_us[name]
             if iv <= 0:
@@ -273,7 +276,6 @@ class TelemetryScheduler:
                 nxt = at + iv
                 at = self.next_us[name] = nxt if nxt > now_us else now_us + iv
                 out.append((name, fn))
-            if soonest is None or at < soonest:
-                soonest = at
-        self._soonest_us = soonest if soonest is not None else 1 << 62  # every stream disabled
+            soonest = min(soonest, at)
+        self._soonest_us = soonest
         return out
