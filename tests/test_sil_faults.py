@@ -258,7 +258,7 @@ def test_skew_rotors_weak_motor(efficiency):
         if efficiency >= 0.56:
             h_err, e_err = circle_errors(gs, watch.t_fault, 20.0, 40.0)
             # e (the angle about the circle's centre) depends on the phase the fault meets, which the station's
-            # timing moves: 0.064-0.104 rad in six runs (healthy, `make demo` shows up to 0.19 rad 30 s on)
+            # timing moves: 0.064-0.104 rad in five runs (healthy, `make demo` shows up to 0.19 rad 30 s on)
             assert h_err < 0.01 and e_err < 0.15, (h_err, e_err)
             assert abs(watch.health.efficiency[0] - efficiency) < 0.01 and not watch.health.uncontrollable
             assert_honest(watch)
