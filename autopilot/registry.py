@@ -1,7 +1,9 @@
 """Name -> class registries for the pluggable stages, so the airframe file picks them.
 
-A new controller is a new module that decorates its class with ``@CONTROLLERS.register("name")``
-and is imported in ``autopilot/stages.py``; the loop never changes.
+A new controller is a new module that registers its class, ``CONTROLLERS.register("name")(Class)``
+after the class or ``@CONTROLLERS.register("name")`` as its decorator, and is imported in
+``autopilot/stages.py``; the loop never changes. The built-in stages register after the class: mypyc
+compiles a decorated class to a slower non-native one (native/build.py compiles them).
 
 A user's plug-in needs no edit of the package: the airframe file names it as ``"FILE.py:Class"``
 (a path relative to the airframe file) or ``"package.module:Class"``; the registry imports it on

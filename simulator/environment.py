@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable, Iterable
 
 from simulator.rigid_body import RigidBody
+from simulator.rotor_body import RotorBody
 
 Accel6 = tuple[float, float, float, float, float, float]
 ZERO6: Accel6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -132,7 +133,7 @@ class GroundContact:
             return False
         return True
 
-    def settle(self, body: RigidBody) -> None:
+    def settle(self, body: RigidBody | RotorBody) -> None:
         """After a step of free flight: put the body on the ground if it reached it going down."""
         if body.pz >= self.z_rest and body.vz >= 0.0:
             dv = (-body.vx, -body.vy, -body.vz)
@@ -154,7 +155,7 @@ class GroundContact:
         out, self._impulse = self._impulse, None
         return out
 
-    def place(self, body: RigidBody) -> None:
+    def place(self, body: RigidBody | RotorBody) -> None:
         """Rest the body on the ground below it, levelled, heading kept."""
         body.pz = self.z_rest
         body.vx = body.vy = body.vz = 0.0

@@ -46,7 +46,7 @@ class RotorBody:
         self.j_r = tuple(float(c) for c in inertia_diag_kgm2)
         import numpy as np  # construction only; the simulator's start-up does not pay for it otherwise
 
-        j_b = np.diag(self.j_r) - self.j_p * sum(np.outer(a, a) for a in self.d)
+        j_b = np.diag(self.j_r) - self.j_p * sum((np.outer(a, a) for a in self.d), np.zeros((3, 3)))
         if min(np.linalg.eigvalsh(j_b)) <= 0.0:
             raise ValueError("rotor inertia too large for the body inertia (J_r - J_p sum d d^T not positive)")
         self._jb_inv = tuple(tuple(float(x) for x in row) for row in np.linalg.inv(j_b))

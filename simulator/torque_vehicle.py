@@ -118,7 +118,7 @@ class TorqueVehicle(Vehicle):
                 self.time_s += dt
                 return
         body.step(dt, motors.torque, a_world, f_extra, m_extra)
-        self.ground.settle(body)  # type: ignore[arg-type]
+        self.ground.settle(body)
         self.time_s += dt
 
     # --- outputs ---------------------------------------------------------------------------

@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import statistics
-import time
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -607,49 +606,3 @@ def test_settling_later_runs_the_same_filter() -> None:
     assert lazy.filter_estimate(t) == whole.filter_estimate(t)
     assert np.array_equal(lazy.covariance(), whole.covariance())
     assert whole.status() == split.status() == lazy.status()
-
-
-def test_cost_per_step_is_reported(flight: tuple[list[Sample], EkfEstimator]) -> None:
-    """Medians of time.perf_counter per operation over a replay of 20 s of the flight (no assertion:
-    the machine is shared; DESIGN's budget is 50 us for the whole control step)."""
-    af = realistic()
-    link = Link()
-    log, _ = flight
-    batches = []
-    for k, s in enumerate(log[: 20 * 250]):
-        t_us = k * PERIOD_US
-        batch = [link(ml.MAVLink_tri_local_truth_message(t_us, *s.p_true, *s.v_true, int(s.est.on_ground)))]
-        if s.fix is not None:
-            batch.append(link(hil_gps(t_us, s.fix)))
-        batches.append((batch, link(messages.hil_sensor(t_us, s.imu))))
-    ekf = EkfEstimator(af, {"name": "ekf"})
-    spent: dict[str, list[float]] = {}
-    clock = time.perf_counter
-
-    def timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        spent[name] = []
-
-        def run(*args: Any) -> Any:
-            t0 = clock()
-            out = fn(*args)
-            spent[name].append(clock() - t0)
-            return out
-        return run
-
-    ekf._kf.predict = timed("predict (state + covariance)", ekf._kf.predict)  # type: ignore[method-assign]
-    fu = ekf._fusion
-    names = ("GPS position (3)", "GPS velocity (3)", "baro", "heading", "zero velocity", "constant position",
-             "GPS reset")
-    fu._handlers = tuple(timed(n, h) for n, h in zip(names, fu._handlers, strict=True))  # type: ignore[assignment]
-    tick = []
-    for batch, sensor in batches:
-        feed(ekf, batch)
-        t0 = clock()
-        ekf.on_hil_sensor(sensor)
-        ekf.estimate(0.0)
-        tick.append(clock() - t0)
-    lines = [f"{n:30s} median {statistics.median(v) * 1e6:6.1f} us  (n = {len(v)})" for n, v in spent.items() if v]
-    steady = sorted(tick[500:])
-    lines.append(f"{'on_hil_sensor + estimate':30s} median {statistics.median(steady) * 1e6:6.1f} us, "
-                 f"mean {statistics.fmean(steady) * 1e6:.1f} us, p99 {steady[int(0.99 * len(steady))] * 1e6:.1f} us")
-    print("\nEKF cost per call:\n  " + "\n  ".join(lines))

@@ -143,7 +143,7 @@ def test_a_repeated_period_returns_the_same_readings_without_drawing() -> None:
     s, t = Sensors({}, 1, spec=SensorSpec()), Sensors({}, 1, spec=SensorSpec())
     here = (0.0, 0.0, 0.0)
     first = s.sample(0, LEVEL, *REST, here, here)
-    assert s.sample(0, LEVEL, *REST, (5.0, 0.0, 0.0), here) is first  # the batch sent again after a reconnect
+    assert s.sample(0, LEVEL, *REST, (5.0, 0.0, 0.0), here) == first  # the batch sent again after a reconnect
     t.sample(0, LEVEL, *REST, here, here)
     for k in (1, 2):  # and the streams did not move: the next periods agree with a run without the repeat
         assert s.sample(k * PERIOD_US, LEVEL, *REST, here, here) == t.sample(k * PERIOD_US, LEVEL, *REST, here, here)

@@ -8,7 +8,6 @@ page predicts, and the ground holding the vehicle while its rotors spin up.
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -45,18 +44,23 @@ def rates_model_page(omega: np.ndarray, w: np.ndarray, u: np.ndarray) -> tuple[n
     return omega_dot, w_dot
 
 
+def body_at(q: tuple[float, float, float, float], omega: np.ndarray, w: np.ndarray) -> RotorBody:
+    b = body()
+    b.qw, b.qx, b.qy, b.qz = q
+    b.wx, b.wy, b.wz = (float(x) for x in omega)
+    b.rotor_speed[:] = [float(x) for x in w]
+    return b
+
+
 def test_momentum_form_equals_the_model_pages_rate_form():
     rng = np.random.default_rng(7)
     for _ in range(20):
-        b = body()
-        b.qw, b.qx, b.qy, b.qz = quat_from_euler(*rng.uniform(-0.5, 0.5, 3))
+        q = quat_from_euler(*rng.uniform(-0.5, 0.5, 3))
         omega = rng.uniform(-2.0, 2.0, 3)
         w = rng.uniform(-1200.0, 1200.0, 3)
         u = rng.uniform(-0.4, 0.4, 3)
-        b.wx, b.wy, b.wz = omega
-        b.rotor_speed[:] = list(w)
         dt = 1e-5
-        ahead, behind = copy.deepcopy(b), copy.deepcopy(b)
+        ahead, behind = body_at(q, omega, w), body_at(q, omega, w)  # two of one state (no copy of a compiled class)
         ahead.step(dt, list(u), (0.0, 0.0, 0.0))
         behind.step(-dt, list(u), (0.0, 0.0, 0.0))  # RK4 runs backwards as well: a central difference
         fd_omega = (np.array([ahead.wx, ahead.wy, ahead.wz]) - np.array([behind.wx, behind.wy, behind.wz])) / (2 * dt)

@@ -80,7 +80,7 @@ class HealthAware:
     row_scale: Sequence[float]
     full_limit: float
     _plan: Any
-    _duals: Any
+    _duals: list[list[float]] | None
     _radius: list[float]
 
     def _build_plan(self, health: ActuatorHealth) -> Any:

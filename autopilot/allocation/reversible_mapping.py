@@ -94,7 +94,6 @@ class _Plan:
         self.free_arms = nominal
 
 
-@ALLOCATORS.register("reversible_mapping_wpinv")
 class ReversibleMappingAllocator(HealthAware):
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         n_arms = len(airframe.rotors)
@@ -495,3 +494,6 @@ class ReversibleMappingAllocator(HealthAware):
         return AllocationResult(
             ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, feasible, iterations
         )
+
+
+ALLOCATORS.register("reversible_mapping_wpinv")(ReversibleMappingAllocator)

@@ -39,7 +39,6 @@ SAT_TOL = 1e-9
 MAX_SLEW_GAP_S = 0.1
 
 
-@ALLOCATORS.register("rotor_torque")
 class RotorTorqueAllocator:
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         self.model = SkewRotorModel(airframe)
@@ -130,3 +129,6 @@ class RotorTorqueAllocator:
                     self.axes_given_up |= 1 << (3 + a)
         return AllocationResult(ActuatorSetpoint(thrust, self._empty_tilts, u_cmd), requested, achieved, sat,
                                 finite and not clipped, 0)
+
+
+ALLOCATORS.register("rotor_torque")(RotorTorqueAllocator)

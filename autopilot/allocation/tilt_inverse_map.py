@@ -74,7 +74,6 @@ class _Plan:
         self.solver = solver
 
 
-@ALLOCATORS.register("tilt_inverse_map")
 class TiltInverseMapAllocator(HealthAware):
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         if airframe.servo is None:
@@ -225,3 +224,6 @@ class TiltInverseMapAllocator(HealthAware):
             exact = False  # a structure with fewer inputs than axes: the lexicographic solution gave some up
         self.axes_given_up = 0 if exact else axes_not_achieved(u, ach, self.row_scale)
         return AllocationResult(ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, exact, 0)
+
+
+ALLOCATORS.register("tilt_inverse_map")(TiltInverseMapAllocator)

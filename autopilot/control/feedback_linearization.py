@@ -14,6 +14,7 @@ where W is the Euler-rate matrix of eq. (7) and d_hat the NDOB's body accelerati
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from airframes import Airframe
 from autopilot.control.base import Disturbance, six_floats
@@ -32,9 +33,8 @@ def require_full_wrench(airframe: Airframe, what: str) -> None:
                          f"{airframe.name} cannot")
 
 
-@CONTROLLERS.register("feedback_linearization")
 class FeedbackLinearization:
-    type_id = 1
+    type_id: ClassVar[int] = 1
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         require_full_wrench(airframe, "feedback linearization")
@@ -76,6 +76,9 @@ class FeedbackLinearization:
         eta_dot = euler_rates(state.euler, state.omega_frd)
         return linearizing_wrench(self.mass, self.inertia, self.g, state, self.linear_accel_command(state, sp),
                                   self.angular_accel_command(state, sp, eta_dot), eta_dot, disturbance)
+
+
+CONTROLLERS.register("feedback_linearization")(FeedbackLinearization)
 
 
 def linearizing_wrench(mass: float, inertia: tuple[float, float, float], g: float, state: VehicleState,

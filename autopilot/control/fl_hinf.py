@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import ClassVar
 
 from airframes import Airframe
 from autopilot.control.base import Disturbance
@@ -48,9 +49,8 @@ def synthesize(w1: tuple[tuple[float, ...], tuple[float, ...]], w2: tuple[tuple[
     return design_loop_shaping(double_integrator(1), tf(*w1), tf(*w2), margin_fraction)
 
 
-@CONTROLLERS.register("feedback_linearization_hinf")
 class FeedbackLinearizationHinf:
-    type_id = 3  # TRI_CONTROLLER_HINF_LOOP_SHAPING
+    type_id: ClassVar[int] = 3  # TRI_CONTROLLER_HINF_LOOP_SHAPING
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         require_full_wrench(airframe, "feedback linearization + H-infinity")
@@ -94,3 +94,6 @@ class FeedbackLinearizationHinf:
         theta_att = (ea[0] + k[3], ea[1] + k[4], ea[2] + k[5])
         eta_dot = euler_rates(state.euler, state.omega_frd)
         return linearizing_wrench(self.mass, self.inertia, self.g, state, theta_pos, theta_att, eta_dot, disturbance)
+
+
+CONTROLLERS.register("feedback_linearization_hinf")(FeedbackLinearizationHinf)

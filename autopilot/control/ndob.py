@@ -9,6 +9,8 @@ Discretised by forward Euler at the loop rate (L dt = 0.04 at the defaults).
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from airframes import Airframe
 from autopilot.control.base import NO_DISTURBANCE, Disturbance, six_floats
 from autopilot.mathutil import mat_t_vec, quat_to_rotation
@@ -23,7 +25,6 @@ def body_velocities(state: VehicleState) -> tuple[float, float, float, float, fl
     return (u, v, w, p, q, rr)
 
 
-@OBSERVERS.register("ndob")
 class NonlinearDisturbanceObserver:
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         self.mass = airframe.vehicle.mass_kg
@@ -104,9 +105,11 @@ class NonlinearDisturbanceObserver:
         return self.estimate
 
 
-@OBSERVERS.register("none")
+OBSERVERS.register("ndob")(NonlinearDisturbanceObserver)
+
+
 class NoObserver:
-    enabled = False
+    enabled: ClassVar[bool] = False
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         self.estimate: Disturbance = NO_DISTURBANCE
@@ -116,3 +119,6 @@ class NoObserver:
 
     def update(self, t: float, state: VehicleState, applied: Wrench) -> Disturbance:
         return NO_DISTURBANCE
+
+
+OBSERVERS.register("none")(NoObserver)

@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import math
 from operator import mul
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
@@ -202,9 +203,8 @@ class RevolutionPlan:
 # --- the controller ---------------------------------------------------------------------------
 
 
-@CONTROLLERS.register("discrete_output_zeroing")
 class DiscreteOutputZeroing:
-    type_id = 4  # TRI_CONTROLLER_OUTPUT_ZEROING
+    type_id: ClassVar[int] = 4  # TRI_CONTROLLER_OUTPUT_ZEROING
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         self.model = SkewRotorModel(airframe)
@@ -500,3 +500,6 @@ class DiscreteOutputZeroing:
         mom = model.moment_from_torques(thrust, u)
         self.torques = u
         return Wrench(force[0], force[1], force[2], mom[0], mom[1], mom[2])
+
+
+CONTROLLERS.register("discrete_output_zeroing")(DiscreteOutputZeroing)

@@ -12,6 +12,8 @@ No disturbance compensation: the NDOB estimate is ignored (the paper compares it
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from airframes import Airframe
 from autopilot.control.base import Disturbance
 from autopilot.control.feedback_linearization import require_full_wrench
@@ -37,14 +39,14 @@ def _gains(config: dict[str, object], key: str) -> tuple[float, ...]:
     return vals
 
 
-@CONTROLLERS.register("pid")
 class PaperPid:
-    type_id = 2
+    type_id: ClassVar[int] = 2
     # Flown on the EKF (the default estimator) this baseline climbs away at take-off, on every loop
     # rate tried (250 Hz, 1 kHz), while feedback linearization flies the same estimate; not yet
     # understood (issue 12's note). Until then it refuses any estimator but the truth.
-    truth_only = ("the PID baseline (paper 000's exp3 comparison) flies on the ground-truth estimator only "
-                  "(EST_TYPE 0, --estimator ground_truth): on the EKF it climbs away at take-off")
+    truth_only: ClassVar[str] = (
+        "the PID baseline (paper 000's exp3 comparison) flies on the ground-truth estimator only "
+        "(EST_TYPE 0, --estimator ground_truth): on the EKF it climbs away at take-off")
 
     def __init__(self, airframe: Airframe, config: dict[str, object]) -> None:
         require_full_wrench(airframe, "the PID baseline")
@@ -81,3 +83,6 @@ class PaperPid:
         r = euler_to_rotation(roll, pitch, yaw)
         fb = mat_t_vec(r, (u[0], u[1], u[2] - self.mass * self.g))  # NED: hovering needs -m g
         return Wrench(fb[0], fb[1], fb[2], u[3], u[4], u[5])
+
+
+CONTROLLERS.register("pid")(PaperPid)

@@ -74,7 +74,7 @@ class SkewRotorModel:
         d_mat = np.array(self.d, dtype=float).T  # columns d_i
         if abs(np.linalg.det(d_mat)) < 1e-6:
             raise ValueError(f"{airframe.name}: the three thrust axes must be linearly independent")
-        j_b = np.diag(self.j_r) - self.j_p * sum(np.outer(di, di) for di in self.d)
+        j_b = np.diag(self.j_r) - self.j_p * sum((np.outer(di, di) for di in self.d), np.zeros((3, 3)))
         if np.linalg.eigvalsh(0.5 * (j_b + j_b.T)).min() <= 0.0:
             raise ValueError(f"{airframe.name}: J_r - J_p sum d d^T must be positive definite")
         j_b_inv = np.linalg.inv(j_b)

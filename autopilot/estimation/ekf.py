@@ -89,7 +89,7 @@ estimate() per tick: median 12.5 us, mean 19 us.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -131,9 +131,8 @@ SUPERVISE_EVERY = 25  # periods: constant-position fusion at 10 Hz
 UNKNOWN = 65535  # HIL_GPS eph / epv
 
 
-@ESTIMATORS.register("ekf")
 class EkfEstimator:
-    type_id = 2  # EST_TYPE (PX4's SYS_MC_EST_GROUP numbers EKF2 2)
+    type_id: ClassVar[int] = 2  # EST_TYPE (PX4's SYS_MC_EST_GROUP numbers EKF2 2)
 
     def __init__(self, airframe: Airframe, config: dict[str, Any], seed: int = 0,
                  home_lat_lon: tuple[float, ...] = (47.397742, 8.545594), home_alt_m: float = 0.0) -> None:
@@ -666,3 +665,6 @@ class EkfEstimator:
         quality = 100 if self.healthy else 50 if self.valid else 0
         return Odometry(kf.pn, kf.pe, kf.pd, q, *vb, *self._omega, pose, twist, self.reset_counter,
                         ml.MAV_ESTIMATOR_TYPE_AUTOPILOT, quality)
+
+
+ESTIMATORS.register("ekf")(EkfEstimator)
