@@ -279,6 +279,12 @@ def exit_code(code: int) -> int:
     return 128 - code if code < 0 else code
 
 
+def hot_loop() -> str:
+    """What both processes run (this interpreter, so the same): the compiled modules or pure Python."""
+    native = sys.modules.get("trirotor_native")  # the loader native/build.py installs (a .pth starts it)
+    return str(native.status()) if native is not None else "pure Python (compiled modules not built)"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -303,6 +309,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(f"tri-sil: simulator pid {sim.pid} ({listening}), autopilot pid {ap.pid}; Ctrl-C stops both",
                   flush=True)
+            print(f"tri-sil: hot loop {hot_loop()}", flush=True)
         while not signals.requested:
             for p, name in ((sim, "tri-sim"), (ap, "tri-autopilot")):
                 if p.poll() is not None:
