@@ -4,7 +4,7 @@
 
 mypyc (PyPI, part of mypy) compiles the type-annotated sources as they are: floats unboxed, native
 classes, direct calls between compiled modules. Only the modules a profile of a flight puts in the
-lockstep period are compiled (physics, sensors, estimator, controllers, observer, allocators, health
+lockstep period are compiled (vehicles, physics, sensors, estimator, controllers, observer, allocators, health
 estimators, guidance); the rest stays interpreted and calls into them as into any module.
 
 The extensions go to ``<venv>/native/``, never next to the sources, and ``trirotor_native`` (a copy
@@ -35,6 +35,8 @@ MODULES = (
     "simulator/environment.py",
     "simulator/rotor_kinematics.py",
     "simulator/sensors.py",
+    "simulator/vehicle.py",
+    "simulator/torque_vehicle.py",
     "autopilot/mathutil.py",
     "autopilot/estimation/ekf.py",
     "autopilot/estimation/ekf_core.py",
@@ -53,6 +55,9 @@ MODULES = (
     "autopilot/guidance/reference_model.py",
     "autopilot/guidance/circle_motion.py",
     "autopilot/allocation/common.py",
+    "autopilot/allocation/arm_sets.py",
+    "autopilot/allocation/prioritized.py",
+    "autopilot/allocation/decoupled_prioritized.py",
     "autopilot/allocation/health_report.py",
     "autopilot/allocation/reversible_mapping.py",
     "autopilot/allocation/tilt_inverse_map.py",

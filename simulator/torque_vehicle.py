@@ -24,8 +24,8 @@ class TorqueVehicle(Vehicle):
     def _build_drive(self, airframe: Airframe) -> None:
         v = airframe.vehicle
         m = airframe.motor
-        self.motors = TorqueMotorBank(m, self.n_arms)  # type: ignore[assignment]
-        self.body = RotorBody(v.mass_kg, v.inertia_kgm2, [r.position_frd_m for r in airframe.rotors],  # type: ignore[assignment]
+        self.motors = TorqueMotorBank(m, self.n_arms)
+        self.body = RotorBody(v.mass_kg, v.inertia_kgm2, [r.position_frd_m for r in airframe.rotors],
                               [r.thrust_axis_frd for r in airframe.rotors], m.thrust_coefficient,
                               m.rotor_inertia_kgm2, m.rotor_viscosity_nms, v.angular_damping_nms)
         self._motor_channels = [(o.channel, o.rotor) for o in airframe.outputs if o.kind == "motor"]

@@ -21,9 +21,10 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from airframes.schema import Airframe, ServoSpec
-from simulator.actuators import MotorBank, ServoBank
+from simulator.actuators import MotorBank, ServoBank, TorqueMotorBank
 from simulator.environment import ZERO6, Accel6, Disturbance, GroundContact, Wind
 from simulator.rigid_body import Quat, RigidBody, RigidBodyState, Vec3, rotate_body_to_ned, rotate_ned_to_body
+from simulator.rotor_body import RotorBody
 from simulator.rotor_kinematics import MAX_FAST_JOINTS, RotorKinematics, Wrench
 from simulator.sensors import Sensors
 
@@ -59,6 +60,12 @@ class VehicleRecord(NamedTuple):
 
 
 class Vehicle:
+    # The drive's parts, for whoever inspects a vehicle (tests, tools): a speed-controlled bank and a
+    # rigid body here, a torque-driven bank and the coupled rotor body in TorqueVehicle. Declared once
+    # with both types, as a compiled class needs; this class's own methods use ``_bank`` and ``_rigid``.
+    motors: MotorBank | TorqueMotorBank
+    body: RigidBody | RotorBody
+
     def __init__(
         self,
         airframe: Airframe,
@@ -99,7 +106,8 @@ class Vehicle:
     def _build_drive(self, airframe: Airframe) -> None:
         v = airframe.vehicle
         self.kinematics = RotorKinematics(airframe)
-        self.motors = MotorBank(airframe.motor, self.n_arms)
+        self._bank = MotorBank(airframe.motor, self.n_arms)
+        self.motors = self._bank
         # servo slot 2*arm + j is joint j of arm; the slot layout is what wrench_flat reads
         active = tuple(2 * i + j for i, r in enumerate(airframe.rotors) for j in range(len(r.tilt_joints)))
         servo = airframe.servo or NO_SERVO  # no joints: every slot stays at 0 rad
@@ -118,9 +126,10 @@ class Vehicle:
                 self._servo_channels.append((out.channel, 2 * out.rotor + names.index(out.kind)))
         self.servo_slot_of_channel = dict(self._servo_channels)
 
-        self.body = RigidBody(v.mass_kg, v.inertia_kgm2)
+        self._rigid = RigidBody(v.mass_kg, v.inertia_kgm2)
+        self.body = self._rigid
         self._thrusts = [0.0] * self.n_arms
-        self._speeds = self.motors.speed  # the banks' lists, updated in place
+        self._speeds = self._bank.speed  # the banks' lists, updated in place
         self._angles = self.servos.angle
         self._wrench_flat = self.kinematics.wrench_flat
 
@@ -132,8 +141,8 @@ class Vehicle:
         height it is put on the ground (at rest, levelled)."""
         z_rest = self.ground.z_rest
         p = (0.0, 0.0, z_rest) if initial_position_ned is None else tuple(float(c) for c in initial_position_ned)
-        self.body.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
-        self._placed(self.body)
+        self._rigid.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
+        self._placed(self._rigid)
 
     def _placed(self, body: Any) -> None:
         """After reset put the body somewhere: airborne, or on the ground if at or below its resting
@@ -167,21 +176,21 @@ class Vehicle:
     def set_rotor_speeds(self, speeds_rad_s: Sequence[float]) -> None:
         """Start the rotors at these speeds, the motor setpoints with them (a start in the air)."""
         for i, w in enumerate(speeds_rad_s):
-            self.motors.set_speed(i, abs(float(w)))
-            self.motors.setpoint[i] = self.motors.speed[i]
+            self._bank.set_speed(i, abs(float(w)))
+            self._bank.setpoint[i] = self._bank.speed[i]
 
     def set_hover_speed(self, speed_rad_s: float) -> None:
         """Start every motor at ``speed_rad_s`` with that setpoint (tests and scenarios in the air)."""
         for i in range(self.n_arms):
-            self.motors.set_speed(i, speed_rad_s)
-            self.motors.setpoint[i] = speed_rad_s
+            self._bank.set_speed(i, speed_rad_s)
+            self._bank.setpoint[i] = speed_rad_s
 
     # --- inputs ----------------------------------------------------------------------------
 
     def apply_controls(self, controls16: Sequence[float], armed: bool) -> None:
         """HIL_ACTUATOR_CONTROLS channels; disarmed, every motor setpoint is 0 (servos still follow)."""
         self.armed = bool(armed)
-        motors = self.motors
+        motors = self._bank
         for ch, i in self._motor_channels:
             motors.command(i, controls16[ch] if armed else 0.0)
         servos = self.servos
@@ -189,14 +198,14 @@ class Vehicle:
             servos.command(slot, controls16[ch])
 
     def set_motor_efficiency(self, rotor: int, efficiency: float) -> None:
-        self.motors.set_efficiency(rotor, efficiency)
+        self.motors.set_efficiency(rotor, efficiency)  # either bank
 
     def set_servo_stuck(self, channel: int, stuck: bool) -> None:
         self.servos.stuck[self.servo_slot_of_channel[channel]] = bool(stuck)
 
     def clear_faults(self) -> None:
         for i in range(self.n_arms):
-            self.motors.set_efficiency(i, 1.0)
+            self._bank.set_efficiency(i, 1.0)
         for slot in range(self.servos.n):
             self.servos.stuck[slot] = False
         self.wind.set_wind((0.0, 0.0, 0.0))
@@ -216,7 +225,7 @@ class Vehicle:
             mx += extra[3]
             my += extra[4]
             mz += extra[5]
-        body = self.body
+        body = self._rigid
         g = self.gravity
         if self.wind.drag:
             im = 1.0 / self.mass
@@ -225,7 +234,7 @@ class Vehicle:
         else:
             ax = ay = 0.0
             az = g
-        self.motors.step(dt)
+        self._bank.step(dt)
         self.servos.step(dt)
         if self.ground.on_ground:
             qw, qx, qy, qz = body.qw, body.qx, body.qy, body.qz
@@ -312,7 +321,7 @@ class Vehicle:
         """The per-rotor fields of VehicleRecord."""
         kin = self.kinematics
         n = self.n_arms
-        cmd = tuple(self.motors.setpoint)
+        cmd = tuple(self._bank.setpoint)
         ang, sp = self.servos.angle, self.servos.setpoint
         slots = self._joint_slots  # per joint j, the servo slot of each arm's j-th joint, or None
 
@@ -321,7 +330,7 @@ class Vehicle:
 
         return {
             "rotor_speed_cmd": cmd,
-            "rotor_speed": tuple(self.motors.speed),
+            "rotor_speed": tuple(self._bank.speed),
             "thrust_cmd": tuple(kin.arm_thrust(i, cmd[i]) for i in range(n)),
             "thrust": tuple(self._thrusts),
             "tilt_a_cmd": joint(sp, 0),
@@ -333,13 +342,13 @@ class Vehicle:
 
     @property
     def nonfinite_commands(self) -> int:
-        return self.motors.nonfinite_commands + self.servos.nonfinite_commands
+        return self._bank.nonfinite_commands + self.servos.nonfinite_commands
 
     @property
     def faults_active(self) -> dict[str, bool]:
         return {
             "disturbance": self.disturbance.switched_on,
-            "motor_efficiency": any(e != 1.0 for e in self.motors.efficiency),
+            "motor_efficiency": any(e != 1.0 for e in self._bank.efficiency),
             "servo_stuck": any(self.servos.stuck),
             "wind": any(c != 0.0 for c in self.wind.wind_ned),
             **self.sensors.faults_active,
