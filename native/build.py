@@ -1,6 +1,6 @@
 """Compile the hot loop's modules to C extensions with mypyc, into the virtual environment.
 
-    python -m native.build          (make native; make venv, demo and test run it when a source changed)
+    python -m native.build          (make native; make demo, test, bench and soak run it when a source changed)
 
 mypyc (PyPI, part of mypy) compiles the type-annotated sources as they are: floats unboxed, native
 classes, direct calls between compiled modules. Only the modules a profile of a flight puts in the
@@ -29,6 +29,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 MODULES = (
+    # not the lean frame codec (mavlink_dialect/fast_*.py: 1-4 µs a frame faster compiled): the pytest plugin
+    # imports it before tests/conftest.py can put the loader ahead of pytest's assertion rewriting
     "simulator/rigid_body.py",
     "simulator/rotor_body.py",
     "simulator/actuators.py",
