@@ -92,7 +92,8 @@ class NativeFinder:
         return dict(self._extensions)
 
 
-def _installed() -> Any:
+def installed_finder() -> Any:
+    """The finder install() put on sys.meta_path, or None."""
     return next((f for f in sys.meta_path if getattr(f, "trirotor_native", False)), None)
 
 
@@ -100,7 +101,7 @@ def install(path: str | None = None) -> NativeFinder | None:
     """Put the finder first on sys.meta_path (once); None, and pure Python, under TRI_NATIVE=0."""
     if os.environ.get(ENV, "1") == "0":
         return None
-    found = _installed()
+    found = installed_finder()
     if found is not None:
         return found
     finder = NativeFinder(path or manifest_path())
@@ -112,7 +113,7 @@ def status() -> str:
     """One line for people: which hot loop this interpreter runs."""
     if os.environ.get(ENV, "1") == "0":
         return f"pure Python ({ENV}=0)"
-    finder = _installed()
+    finder = installed_finder()
     if finder is None:
         return "pure Python (compiled modules not installed)"
     used = finder.active()

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 from airframes.schema import Airframe, ServoSpec
 from simulator.actuators import MotorBank, ServoBank, TorqueMotorBank
@@ -144,7 +144,7 @@ class Vehicle:
         self._rigid.set_state(RigidBodyState((p[0], p[1], p[2]), v_ned, q, omega_frd))
         self._placed(self._rigid)
 
-    def _placed(self, body: Any) -> None:
+    def _placed(self, body: RigidBody | RotorBody) -> None:
         """After reset put the body somewhere: airborne, or on the ground if at or below its resting
         height; what a touchdown had left for the IMU is forgotten (a placement is no touchdown)."""
         self.ground.on_ground = False

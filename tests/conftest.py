@@ -15,7 +15,9 @@ def _compiled_modules_first() -> None:
     are rewritten. The pure-Python program is tested by `make test`'s second pass (TRI_NATIVE=0) and
     tests/test_native.py. Nothing the loader serves may be imported yet: a module of the compiled set
     imported as source beside the compiled rest would be two copies of its classes."""
-    finder = next((f for f in sys.meta_path if getattr(f, "trirotor_native", False)), None)
+    from native.loader import installed_finder
+
+    finder = installed_finder()
     if finder is None:
         return
     early = sorted(set(finder.active()) & set(sys.modules))
