@@ -18,7 +18,8 @@ so signing works end to end and the bridge needs no key).
   vehicles do); each frame goes to the vehicle its target_system names (``tri/<n>/mavlink/in``), or,
   for target 0 and for messages without one (a station's HEARTBEAT), to every vehicle heard so far
   (and every one chosen by --sysid). A target the bridge does not serve, and garbage, are dropped and
-  counted. The attachment is the station's reply address, ``<bridge>.<n>``.
+  counted. The attachment is the station's reply address, ``<bridge>.<n>``. These are published
+  reliably (blocking for room rather than dropping): a station's frames are few, and each counts.
 
 SIGINT / SIGTERM: the session is closed, the counts printed, exit 0. The summary line counts frames
 each way, garbage, and frames for vehicles not served.
@@ -138,7 +139,10 @@ class Bridge:
     def _publisher(self, sysid: int) -> zb.BusPublisher:
         pub = self._in.get(sysid)
         if pub is None:
-            pub = self._in[sysid] = self.bus.publisher(zb.mavlink_in(sysid))
+            # block, not drop: a station's frames are few and each counts (a command, a mission item, a
+            # setpoint); a drop-mode publisher loses whole bursts when zenoh's sender thread is starved
+            # of CPU, while put() still reports them sent
+            pub = self._in[sysid] = self.bus.publisher(zb.mavlink_in(sysid), block=True)
         return pub
 
     def from_station(self, i: int, peer: tuple[str, int], data: bytes) -> None:

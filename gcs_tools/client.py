@@ -183,21 +183,25 @@ class GroundStation:
 
     # --- commands --------------------------------------------------------------------------
 
-    def command(self, cmd: int, *params: float, retries: int = 3, ack_timeout_s: float = 1.5) -> int:
+    def command(self, cmd: int, *params: float, retries: int = 3, ack_timeout_s: float = 1.5,
+                each: Callable[[], None] | None = None) -> int:
+        """COMMAND_LONG, sent again (confirmation + 1) until its ACK; ``each`` is called while waiting."""
         p = list(params) + [0.0] * (7 - len(params))
         for attempt in range(retries + 1):
             self.acks.clear()
             self.conn.mav.command_long_send(self.target_system, self.target_component, cmd, attempt, *p)
-            result = self._await_ack(cmd, ack_timeout_s)
+            result = self._await_ack(cmd, ack_timeout_s, each)
             if result is not None:
                 return result
         raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
 
-    def _await_ack(self, cmd: int, timeout_s: float) -> int | None:
+    def _await_ack(self, cmd: int, timeout_s: float, each: Callable[[], None] | None = None) -> int | None:
         """The final COMMAND_ACK result for cmd (IN_PROGRESS keeps waiting), or None on time-out."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             self.pump(0.05)
+            if each is not None:
+                each()
             for a in self.acks:
                 if a.command == cmd and a.result != ml.MAV_RESULT_IN_PROGRESS:
                     return int(a.result)
@@ -215,8 +219,8 @@ class GroundStation:
                 return result
         raise GcsError(f"no COMMAND_ACK for command {cmd}{self.unsigned_hint}")
 
-    def require(self, cmd: int, *params: float, what: str) -> None:
-        result = self.command(cmd, *params)
+    def require(self, cmd: int, *params: float, what: str, each: Callable[[], None] | None = None) -> None:
+        result = self.command(cmd, *params, each=each)
         if result != ml.MAV_RESULT_ACCEPTED:
             reason = self.statustexts[-1] if self.statustexts else ""
             raise GcsError(f"{what}: {RESULT_NAMES.get(result, result)} {reason}".strip())
@@ -247,8 +251,9 @@ class GroundStation:
     def disarm(self) -> None:
         self.require(ml.MAV_CMD_COMPONENT_ARM_DISARM, 0, what="disarm")
 
-    def set_mode(self, main: int, sub: int) -> None:
-        self.require(ml.MAV_CMD_DO_SET_MODE, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, what="set mode")
+    def set_mode(self, main: int, sub: int, each: Callable[[], None] | None = None) -> None:
+        self.require(ml.MAV_CMD_DO_SET_MODE, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, what="set mode",
+                     each=each)
 
     def takeoff(self, altitude_m: float) -> None:
         self.require(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m, what="takeoff")
@@ -312,26 +317,47 @@ class GroundStation:
                                                0b01000111, euler_to_quat(roll, pitch, yaw), 0, 0, 0, 0)
 
     def offboard_stream(self, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float = 20.0
-                        ) -> Callable[[], None]:
+                        ) -> SetpointStream:
         """A callback for wait_until(): sends setpoint(t) -> (pos, euler|None) each 1/rate of vehicle time."""
-        state = {"next": -1.0}
+        return SetpointStream(self, setpoint, rate_hz)
 
-        def each() -> None:
-            if self.t >= state["next"]:
-                state["next"] = self.t + 1.0 / rate_hz
-                pos, euler = setpoint(self.t)[:2]
-                self.send_position_target(pos, yaw=None if euler is None else euler[2])
-                if euler is not None:
-                    self.send_attitude_target(*euler)
-
-        return each
-
-    def start_offboard(self, setpoint: Callable[[float], tuple[Any, ...]]) -> Callable[[], None]:
+    def start_offboard(self, setpoint: Callable[[float], tuple[Any, ...]]) -> SetpointStream:
         """Stream, then switch to OFFBOARD (a setpoint must come first, as MAVSDK does)."""
-        each = self.offboard_stream(setpoint)
-        self.wait_sim_time(0.2, each)
-        self.set_mode(*PX4_OFFBOARD)
-        return each
+        stream = self.offboard_stream(setpoint)
+        self.wait_sim_time(0.2, stream)
+        self.enter_offboard(stream)
+        return stream
+
+    def enter_offboard(self, stream: SetpointStream) -> None:
+        """Ask for OFFBOARD with a setpoint sent just before and the stream kept up while the ACK is
+        awaited, as MAVSDK's own thread keeps streaming: the vehicle wants one within COM_OF_LOSS_T of
+        vehicle time, and a station whose telemetry came in a late burst (a loaded host, a bridge) has
+        otherwise let more than that pass since its last one."""
+        stream.send()
+        self.set_mode(*PX4_OFFBOARD, each=stream)
 
     def close(self) -> None:
         self.conn.close()
+
+
+class SetpointStream:
+    """An offboard setpoint stream paced by vehicle time: calling it sends setpoint(t) once 1/rate of
+    vehicle time has passed since the last one; ``send()`` sends one now."""
+
+    def __init__(self, gs: GroundStation, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float) -> None:
+        self.gs = gs
+        self.setpoint = setpoint
+        self.period = 1.0 / rate_hz
+        self.next_t = -1.0
+
+    def __call__(self) -> None:
+        if self.gs.t >= self.next_t:
+            self.send()
+
+    def send(self) -> None:
+        gs = self.gs
+        self.next_t = gs.t + self.period
+        pos, euler = self.setpoint(gs.t)[:2]
+        gs.send_position_target(pos, yaw=None if euler is None else euler[2])
+        if euler is not None:
+            gs.send_attitude_target(*euler)

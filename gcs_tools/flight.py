@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from gcs_tools.client import PX4_HOLD, PX4_ORBIT, GcsError, GroundStation
+from gcs_tools.client import PX4_HOLD, PX4_OFFBOARD, PX4_ORBIT, GcsError, GroundStation
 from mavlink_dialect import mavlink as ml
 
 Vec3 = tuple[float, float, float]
@@ -51,10 +51,11 @@ def goto(gs: GroundStation, pos: Vec3, euler: Vec3 | None = None, pos_tol_m: flo
         if each is not None:
             each()
 
-    if gs.px4_mode != (6, 0):
+    if gs.px4_mode != PX4_OFFBOARD:
         stream()
         gs.wait_sim_time(0.2, tick)
-        gs.set_mode(6, 0)
+        stream.send()  # one just before the switch, and the stream kept up while the ACK is awaited
+        gs.set_mode(*PX4_OFFBOARD, each=tick)
     inside_since: list[float] = []
 
     def settled() -> bool:

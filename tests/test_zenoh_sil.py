@@ -54,7 +54,9 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
                 stream = gs.offboard_stream(lambda t: (FIRST, None))
 
                 # 2. bad input on the bus: another vehicle's key, a frame for another sysid on ours, garbage
-                to_2, to_1 = prober.publisher(zb.mavlink_in(2)), prober.publisher(zb.mavlink_in(1))
+                # blocking publishers: every frame of the burst is delivered, so every one can be counted
+                to_2 = prober.publisher(zb.mavlink_in(2), block=True)
+                to_1 = prober.publisher(zb.mavlink_in(1), block=True)
                 bad_before = gs.latest["SYS_STATUS"].errors_comm
                 for _ in range(20):
                     to_2.put(command(2, ml.MAV_CMD_NAV_LAND))

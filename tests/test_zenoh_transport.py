@@ -112,8 +112,10 @@ def test_gcs_transport_takes_only_its_own_key_and_counts_garbage(router: str, bu
     other = bus(buses, router)
     heard: list[bytes] = []
     other.subscribe(zb.mavlink_out(1), lambda s: heard.append(s.payload.to_bytes()))
-    to_1 = other.publisher(zb.mavlink_in(1))
-    to_2 = other.publisher(zb.mavlink_in(2))
+    # blocking publishers here and below: a test counts every frame it sends (drop mode loses bursts
+    # when zenoh's sender thread is starved of CPU)
+    to_1 = other.publisher(zb.mavlink_in(1), block=True)
+    to_2 = other.publisher(zb.mavlink_in(2), block=True)
     assert eventually(lambda: to_1.put(heartbeat()) and link.receive() != [])  # subscriptions propagated
     to_2.put(arm(2))  # another vehicle's key: never reaches vehicle 1
     to_1.put(b"\xfd\x09garbage" + bytes(range(40)))  # garbage, then a good sample
@@ -138,7 +140,7 @@ def test_gcs_transport_reaches_one_station_behind_a_bridge(router: str, buses: l
     mine: list[tuple[bytes, str]] = []
     station.subscribe(zb.mavlink_out(4), lambda s: everyone.append((s.payload.to_bytes(), zb.attachment_text(s))))
     station.subscribe(zb.mavlink_to(4, "ab12"), lambda s: mine.append((s.payload.to_bytes(), zb.attachment_text(s))))
-    pub = station.publisher(zb.mavlink_in(4))
+    pub = station.publisher(zb.mavlink_in(4), block=True)
     assert eventually(lambda: pub.put(heartbeat(), attachment="ab12.3") and vehicle.receive() != [], 5.0)
     pub.put(heartbeat(), attachment="ab12.3")
     assert eventually(lambda: bool(vehicle.inbox.wait(0.05)))
@@ -210,7 +212,7 @@ def test_bridge_routes_by_target_and_drops_garbage(router: str, buses: list[zb.B
             for n in (1, 2):
                 watcher.subscribe(zb.mavlink_in(n), lambda s, n=n: inbound[n].append(
                     (s.payload.to_bytes(), zb.attachment_text(s))))
-            outbound = {n: watcher.publisher(zb.mavlink_out(n)) for n in (1, 2)}
+            outbound = {n: watcher.publisher(zb.mavlink_out(n), block=True) for n in (1, 2)}
             station.settimeout(0.2)
 
             def hears_both() -> bool:

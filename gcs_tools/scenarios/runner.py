@@ -77,7 +77,9 @@ def fly(sc: Scenario, out: Path, speed: str = "4", seed: int = 0, estimator: str
                 send_reference(gs, r0._replace(vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0)))
 
         gs.wait_sim_time(0.2, lead_in)
-        gs.set_mode(6, 0)
+        hold["next"] = -1.0
+        lead_in()  # one just before the switch, and the lead-in kept up while the ACK is awaited
+        gs.set_mode(6, 0, each=lead_in)
         t0 = gs.t + LEAD_IN_S
         gs.wait_until(lambda: gs.t >= t0, 5.0, "the scenario start", lead_in)
         state = {"next": -1.0, "dist_on": False, "dist_off": False}
