@@ -50,7 +50,7 @@ PURE_TESTS := tests/test_sim_physics.py tests/test_sim_kinematics.py tests/test_
 
 test: $(NATIVE_STAMP)
 	@$(COMPILE)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15  # the slowest, for whoever keeps make test inside its 20 min
 	TRI_NATIVE=0 $(BIN)/python -m pytest -q -p no:cacheprovider $(PURE_TESTS)
 
 bench: $(BENCH_STAMP) $(NATIVE_STAMP)  # about 20 min: every airframe, RotorPy beside us, 10 min of the real-time mode

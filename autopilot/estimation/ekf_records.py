@@ -147,6 +147,9 @@ class GateBook:
         return max(times) if times else None
 
 
+_UPPER_6 = np.triu_indices(6)  # ODOMETRY's row-major upper triangle (numpy builds it anew on each call)
+
+
 def odometry_covariances(P: np.ndarray, r_body_to_ned: tuple[float, ...], roll: float, pitch: float,
                          rate_var: float) -> tuple[list[float], list[float]]:
     """ODOMETRY's 21-element pose and velocity covariances from the error covariance.
@@ -166,5 +169,4 @@ def odometry_covariances(P: np.ndarray, r_body_to_ned: tuple[float, ...], roll: 
     twist = np.zeros((6, 6))
     twist[0:3, 0:3] = r.T @ P[VEL:VEL + 3, VEL:VEL + 3] @ r
     twist[3:6, 3:6] = P[9:12, 9:12] + np.eye(3) * rate_var
-    iu = np.triu_indices(6)
-    return pose[iu].tolist(), twist[iu].tolist()
+    return pose[_UPPER_6].tolist(), twist[_UPPER_6].tolist()
