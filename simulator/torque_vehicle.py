@@ -24,23 +24,24 @@ class TorqueVehicle(Vehicle):
     def _build_drive(self, airframe: Airframe) -> None:
         v = airframe.vehicle
         m = airframe.motor
-        self.motors = TorqueMotorBank(m, self.n_arms)
-        self.body = RotorBody(v.mass_kg, v.inertia_kgm2, [r.position_frd_m for r in airframe.rotors],
-                              [r.thrust_axis_frd for r in airframe.rotors], m.thrust_coefficient,
-                              m.rotor_inertia_kgm2, m.rotor_viscosity_nms, v.angular_damping_nms)
+        # typed handles on the drive parts, as Vehicle's _bank / _rigid (motors / body hold both drives' types)
+        self._torque_bank = TorqueMotorBank(m, self.n_arms)
+        self.motors = self._torque_bank
+        self._rotor_body = RotorBody(v.mass_kg, v.inertia_kgm2, [r.position_frd_m for r in airframe.rotors],
+                                     [r.thrust_axis_frd for r in airframe.rotors], m.thrust_coefficient,
+                                     m.rotor_inertia_kgm2, m.rotor_viscosity_nms, v.angular_damping_nms)
+        self.body = self._rotor_body
         self._motor_channels = [(o.channel, o.rotor) for o in airframe.outputs if o.kind == "motor"]
         self._servo_channels = []
         self.servo_slot_of_channel = {}
 
     @property
     def rotor_body(self) -> RotorBody:
-        assert isinstance(self.body, RotorBody)
-        return self.body
+        return self._rotor_body
 
     @property
     def torque_motors(self) -> TorqueMotorBank:
-        assert isinstance(self.motors, TorqueMotorBank)
-        return self.motors
+        return self._torque_bank
 
     # --- set-up ----------------------------------------------------------------------------
 
