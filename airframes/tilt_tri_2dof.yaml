@@ -103,7 +103,7 @@ autopilot:
     land_speed_m_s: 0.7                # PX4's MPC_LAND_SPEED
     max_tilt_setpoint_rad: 0.6
   failsafe:
-    offboard_loss_timeout_s: 0.5
+    offboard_loss_timeout_s: 1.0  # PX4's COM_OF_LOSS_T default
     # crash and flip detection (autopilot/failsafes.py): disarm, STATUSTEXT, ON_GROUND
     crash_check: true                  # FS_CRASH_CHECK (ArduPilot's)
     crash_angle_deg: 30.0              # FS_CRASH_ANG: thrust axis off the commanded one (ArduPilot's 30 deg)

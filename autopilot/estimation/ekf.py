@@ -79,8 +79,9 @@ fields), ``odometry()`` (ODOMETRY's), ``test_ratios``, ``innovations``, ``fused`
 ``baro_fault``, ``const_pos_mode``, ``reset_counter``, ``baro_resets``, ``pos_horiz_accuracy`` /
 ``pos_vert_accuracy``, biases, ``covariance()``.
 
-Costs (CPython 3.11, the 2-core SIL machine shared with running SIL tests, medians over a 20 s
-flight; tests/test_ekf.py::test_cost_per_step_is_reported prints them, asserting nothing):
+Costs as pure Python (CPython 3.11, the 2-core SIL machine shared with running SIL tests, medians
+over a 20 s flight; ``python -m benchmarks.bench_estimator`` measures them as the program runs,
+compiled by native/build.py where it is built):
 predict (state and covariance) 6.4 us every tick; GPS position group 20 us and velocity group 16 us
 (10 Hz each, on different ticks); baro 12.5 us (25 Hz); heading 16 us (10 Hz); on_hil_sensor plus
 estimate() per tick: median 12.5 us, mean 19 us.
