@@ -141,7 +141,9 @@ class Bridge:
         if pub is None:
             # block, not drop: a station's frames are few and each counts (a command, a mission item, a
             # setpoint); a drop-mode publisher loses whole bursts when zenoh's sender thread is starved
-            # of CPU, while put() still reports them sent
+            # of CPU, while put() still reports them sent. A put waits at most zenoh's
+            # congestion_control.block.wait_before_close (5 s) for a congested router, which then closes
+            # the link (reopened by the Bus); meanwhile the stations' sockets are not read
             pub = self._in[sysid] = self.bus.publisher(zb.mavlink_in(sysid), block=True)
         return pub
 

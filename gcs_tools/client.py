@@ -318,7 +318,7 @@ class GroundStation:
 
     def offboard_stream(self, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float = 20.0
                         ) -> SetpointStream:
-        """A callback for wait_until(): sends setpoint(t) -> (pos, euler|None) each 1/rate of vehicle time."""
+        """A callback for wait_until(): sends setpoint(t) -> (pos, euler|None) at rate_hz (SetpointStream)."""
         return SetpointStream(self, setpoint, rate_hz)
 
     def start_offboard(self, setpoint: Callable[[float], tuple[Any, ...]]) -> SetpointStream:
@@ -341,22 +341,26 @@ class GroundStation:
 
 
 class SetpointStream:
-    """An offboard setpoint stream paced by vehicle time: calling it sends setpoint(t) once 1/rate of
-    vehicle time has passed since the last one; ``send()`` sends one now."""
+    """An offboard setpoint stream: calling it sends setpoint(t) once 1/rate of vehicle time has passed
+    since the last one, or 1/rate of wall time when the vehicle's clock (which only telemetry moves) has
+    not got there: a station whose telemetry stalls keeps streaming, as MAVSDK's wall-clock thread does,
+    while the vehicle's clock runs on. ``send()`` sends one now."""
 
     def __init__(self, gs: GroundStation, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float) -> None:
         self.gs = gs
         self.setpoint = setpoint
         self.period = 1.0 / rate_hz
         self.next_t = -1.0
+        self.next_wall = -math.inf
 
     def __call__(self) -> None:
-        if self.gs.t >= self.next_t:
+        if self.gs.t >= self.next_t or time.monotonic() >= self.next_wall:
             self.send()
 
     def send(self) -> None:
         gs = self.gs
         self.next_t = gs.t + self.period
+        self.next_wall = time.monotonic() + self.period
         pos, euler = self.setpoint(gs.t)[:2]
         gs.send_position_target(pos, yaw=None if euler is None else euler[2])
         if euler is not None:

@@ -271,5 +271,5 @@ def test_ardupilot_guided_needs_no_stream_and_keeps_its_target():
     assert st.mode.label == "OFFBOARD" and not st.flying  # armed in GUIDED on the ground is no take-off
     st.flying = True  # as if airborne: one target, then silence
     b.send(ml.MAVLink_set_position_target_local_ned_message(0, 1, 1, 8, 3576, 1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
-    b.tick(500)  # 2 s, four times the offboard-loss timeout
+    b.tick(500)  # 2 s, twice the offboard-loss timeout
     assert st.mode.label == "OFFBOARD" and b.ap.navigator.position_goal.pos_ned[0] == pytest.approx(1.0)

@@ -5,7 +5,7 @@ MAVSDK listens on its own UDP port (the autopilot gets an extra `--mavlink udpou
 pymavlink GroundStation listens on another and reads the truth estimate (LOCAL_POSITION_NED
 and ATTITUDE come from the ground-truth estimator) and the vehicle clock: every wait below
 is in vehicle seconds. MAVSDK streams offboard setpoints at 20 Hz wall time; at --speed 4
-that is 5 Hz of sim time, well inside the autopilot's 0.5 s offboard-loss timeout.
+that is 5 Hz of sim time, well inside the autopilot's 1 s offboard-loss timeout (COM_OF_LOSS_T).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ the last test ratio, fused and rejected counts and the times a rejection streak 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 import numpy as np
 
@@ -147,7 +147,7 @@ class GateBook:
         return max(times) if times else None
 
 
-_UPPER_6 = np.triu_indices(6)  # ODOMETRY's row-major upper triangle (numpy builds it anew on each call)
+_UPPER_6: Final = np.triu_indices(6)  # ODOMETRY's row-major upper triangle (numpy builds it anew on each call)
 
 
 def odometry_covariances(P: np.ndarray, r_body_to_ned: tuple[float, ...], roll: float, pitch: float,
