@@ -319,7 +319,14 @@ class GroundStation:
     def offboard_stream(self, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float = 20.0
                         ) -> SetpointStream:
         """A callback for wait_until(): sends setpoint(t) -> (pos, euler|None) at rate_hz (SetpointStream)."""
-        return SetpointStream(self, setpoint, rate_hz)
+
+        def send(t: float) -> None:
+            pos, euler = setpoint(t)[:2]
+            self.send_position_target(pos, yaw=None if euler is None else euler[2])
+            if euler is not None:
+                self.send_attitude_target(*euler)
+
+        return SetpointStream(self, send, rate_hz)
 
     def start_offboard(self, setpoint: Callable[[float], tuple[Any, ...]]) -> SetpointStream:
         """Stream, then switch to OFFBOARD (a setpoint must come first, as MAVSDK does)."""
@@ -341,14 +348,14 @@ class GroundStation:
 
 
 class SetpointStream:
-    """An offboard setpoint stream: calling it sends setpoint(t) once 1/rate of vehicle time has passed
-    since the last one, or 1/rate of wall time when the vehicle's clock (which only telemetry moves) has
-    not got there: a station whose telemetry stalls keeps streaming, as MAVSDK's wall-clock thread does,
+    """An offboard setpoint stream: calling it calls send(t) once 1/rate of vehicle time has passed since
+    the last one, or 1/rate of wall time when the vehicle's clock (which only telemetry moves) has not
+    got there: a station whose telemetry stalls keeps streaming, as MAVSDK's wall-clock thread does,
     while the vehicle's clock runs on. ``send()`` sends one now."""
 
-    def __init__(self, gs: GroundStation, setpoint: Callable[[float], tuple[Any, ...]], rate_hz: float) -> None:
+    def __init__(self, gs: GroundStation, send: Callable[[float], None], rate_hz: float) -> None:
         self.gs = gs
-        self.setpoint = setpoint
+        self._send = send
         self.period = 1.0 / rate_hz
         self.next_t = -1.0
         self.next_wall = -math.inf
@@ -361,7 +368,4 @@ class SetpointStream:
         gs = self.gs
         self.next_t = gs.t + self.period
         self.next_wall = time.monotonic() + self.period
-        pos, euler = self.setpoint(gs.t)[:2]
-        gs.send_position_target(pos, yaw=None if euler is None else euler[2])
-        if euler is not None:
-            gs.send_attitude_target(*euler)
+        self._send(gs.t)

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gcs_tools.client import GroundStation
+from gcs_tools.client import GroundStation, SetpointStream, euler_to_quat
 from gcs_tools.flight import ensure_airborne, land
 from gcs_tools.scenarios import figures, metrics
 from gcs_tools.scenarios.definitions import DISTURBANCE_WINDOW_S, Scenario
@@ -44,14 +44,8 @@ def send_reference(gs: GroundStation, r: Reference) -> None:
     gs.conn.mav.set_position_target_local_ned_send(
         gs.time_boot_ms, 1, 1, 1, mask, *r.pos, *r.vel, *r.acc, 0.0, 0.0)
     w = body_rates(r.euler, r.euler_rate)
-    q = _quat(*r.euler)
+    q = euler_to_quat(*r.euler)
     gs.conn.mav.set_attitude_target_send(gs.time_boot_ms, 1, 1, 0b01000000, q, w[0], w[1], w[2], 0.0)
-
-
-def _quat(roll: float, pitch: float, yaw: float) -> list[float]:
-    from gcs_tools.client import euler_to_quat
-
-    return euler_to_quat(roll, pitch, yaw)
 
 
 def send_disturbance(gs: GroundStation, on: bool, origin_sim_s: float) -> None:
@@ -68,27 +62,19 @@ def fly(sc: Scenario, out: Path, speed: str = "4", seed: int = 0, estimator: str
     with open(out / "sil.log", "w") as log, SilSession(speed=speed, seed=seed, tlog=tlog, extra_args=args,
                                                         log=log, estimator=estimator) as (sil, gs):
         ensure_airborne(gs, -ORIGIN_NED[2])
-        r0 = sc.reference(0.0)
-        hold = {"next": -1.0}
-
-        def lead_in() -> None:
-            if gs.t >= hold["next"]:
-                hold["next"] = gs.t + 1.0 / STREAM_HZ
-                send_reference(gs, r0._replace(vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0)))
-
+        r0 = sc.reference(0.0)._replace(vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0))
+        lead_in = SetpointStream(gs, lambda t: send_reference(gs, r0), STREAM_HZ)
         gs.wait_sim_time(0.2, lead_in)
-        hold["next"] = -1.0
-        lead_in()  # one just before the switch, and the lead-in kept up while the ACK is awaited
+        lead_in.send()  # one just before the switch, and the lead-in kept up while the ACK is awaited
         gs.set_mode(6, 0, each=lead_in)
         t0 = gs.t + LEAD_IN_S
         gs.wait_until(lambda: gs.t >= t0, 5.0, "the scenario start", lead_in)
-        state = {"next": -1.0, "dist_on": False, "dist_off": False}
+        state = {"dist_on": False, "dist_off": False}
+        reference = SetpointStream(gs, lambda t_gs: send_reference(gs, sc.reference(max(t_gs - t0, 0.0))), STREAM_HZ)
 
         def stream() -> None:
             t = gs.t - t0
-            if gs.t >= state["next"]:
-                state["next"] = gs.t + 1.0 / STREAM_HZ
-                send_reference(gs, sc.reference(max(t, 0.0)))
+            reference()
             if sc.disturbance and not state["dist_on"] and t >= DISTURBANCE_WINDOW_S[0]:
                 state["dist_on"] = True
                 send_disturbance(gs, True, t0)
