@@ -36,6 +36,7 @@ MODULES = (
     "simulator/actuators.py",
     "simulator/environment.py",
     "simulator/rotor_kinematics.py",
+    "simulator/gaussian.py",
     "simulator/sensors.py",
     "simulator/vehicle.py",
     "simulator/torque_vehicle.py",

@@ -97,6 +97,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
 from airframes.schema import SensorSpec
+from simulator.gaussian import NormalStream
 from simulator.rigid_body import Quat, Vec3, rotate_ned_to_body
 
 if TYPE_CHECKING:
@@ -168,9 +169,10 @@ def isa_temperature_c(alt_m: float) -> float:
     return ISA_T0_C - 0.0065 * alt_m
 
 
-def _group_rng(seed: int, group: str) -> random.Random:
-    # str seeds are hashed with SHA-512 by random.Random: the same on every run and platform
-    return random.Random(f"trirotor-sensors:{seed}:{group}")
+def _group_rng(seed: int, group: str) -> NormalStream:
+    # str seeds are hashed with SHA-512 by random.Random: the same on every run and platform; drawn through
+    # NormalStream: random.Random.gauss's numbers without its interpreted code (simulator/gaussian.py)
+    return NormalStream(random.Random(f"trirotor-sensors:{seed}:{group}"))
 
 
 class Sensors:
@@ -206,10 +208,10 @@ class Sensors:
         self._mag_rng = _group_rng(seed, "mag")
         self._baro_rng = _group_rng(seed, "baro")
         self._gps_rng = _group_rng(seed, "gps")
-        g = self._imu_rng.gauss
+        imu = self._imu_rng
         # turn-on biases: the first six draws of the IMU stream
-        self.gyro_bias = [g(0.0, s.gyro_bias_rad_s) for _ in range(3)]
-        self.accel_bias = [g(0.0, s.accel_bias_mps2) for _ in range(3)]
+        self.gyro_bias = [imu.gauss(0.0, s.gyro_bias_rad_s) for _ in range(3)]
+        self.accel_bias = [imu.gauss(0.0, s.accel_bias_mps2) for _ in range(3)]
         self._gyro_sd = s.gyro_noise_rad_s_rthz / math.sqrt(t)
         self._gyro_walk_sd = s.gyro_bias_walk_rad_s2_rthz * math.sqrt(t)
         self._accel_sd = s.accel_noise_mps2_rthz / math.sqrt(t)
@@ -278,34 +280,38 @@ class Sensors:
 
     def _sample_realistic(self, t_us: int, q: Quat, omega_frd: Vec3, f_frd: Vec3, p_ned: Vec3,
                           v_ned: Vec3) -> tuple[ImuBaroMag, GpsFix | None]:
-        g = self._imu_rng.gauss
+        g = self._imu_rng
         bg, ba = self.gyro_bias, self.accel_bias
         sw, sn = self._gyro_walk_sd, self._gyro_sd
-        bg[0] += g(0.0, sw)
-        bg[1] += g(0.0, sw)
-        bg[2] += g(0.0, sw)
-        gyro = (omega_frd[0] + bg[0] + g(0.0, sn), omega_frd[1] + bg[1] + g(0.0, sn),
-                omega_frd[2] + bg[2] + g(0.0, sn))
+        bg[0] += g.gauss(0.0, sw)
+        bg[1] += g.gauss(0.0, sw)
+        bg[2] += g.gauss(0.0, sw)
+        gyro = (omega_frd[0] + bg[0] + g.gauss(0.0, sn), omega_frd[1] + bg[1] + g.gauss(0.0, sn),
+                omega_frd[2] + bg[2] + g.gauss(0.0, sn))
         sw, sn = self._accel_walk_sd, self._accel_sd
-        ba[0] += g(0.0, sw)
-        ba[1] += g(0.0, sw)
-        ba[2] += g(0.0, sw)
-        accel = (f_frd[0] + ba[0] + g(0.0, sn), f_frd[1] + ba[1] + g(0.0, sn), f_frd[2] + ba[2] + g(0.0, sn))
+        ba[0] += g.gauss(0.0, sw)
+        ba[1] += g.gauss(0.0, sw)
+        ba[2] += g.gauss(0.0, sw)
+        accel = (f_frd[0] + ba[0] + g.gauss(0.0, sn), f_frd[1] + ba[1] + g.gauss(0.0, sn),
+                 f_frd[2] + ba[2] + g.gauss(0.0, sn))
 
         spec = self.spec
         assert spec is not None
-        gm = self._mag_rng.gauss
+        gm = self._mag_rng
         sm = spec.mag_noise_gauss
         mb = rotate_ned_to_body(q, MAG_FIELD_NED_GAUSS)
         off = spec.mag_offset_gauss
-        mx, my, mz = mb[0] + off[0] + gm(0.0, sm), mb[1] + off[1] + gm(0.0, sm), mb[2] + off[2] + gm(0.0, sm)
+        mx = mb[0] + off[0] + gm.gauss(0.0, sm)
+        my = mb[1] + off[1] + gm.gauss(0.0, sm)
+        mz = mb[2] + off[2] + gm.gauss(0.0, sm)
         dist = self._mag_disturbance
         if dist is not None:
             mx, my, mz = mx + dist[0], my + dist[1], mz + dist[2]
 
-        gb = self._baro_rng.gauss
-        self.baro_drift_m += gb(0.0, self._baro_drift_sd)
-        alt = self.home.alt_m - p_ned[2] + self.baro_drift_m + self._baro_step_m + gb(0.0, spec.baro_noise_m)
+        gb = self._baro_rng
+        self.baro_drift_m += gb.gauss(0.0, self._baro_drift_sd)
+        alt = (self.home.alt_m - p_ned[2] + self.baro_drift_m + self._baro_step_m
+               + gb.gauss(0.0, spec.baro_noise_m))
         imu = ImuBaroMag(accel, gyro, (mx, my, mz), isa_pressure_hpa(alt), alt, isa_temperature_c(alt))
 
         self._truth.append((p_ned, v_ned))
@@ -316,16 +322,18 @@ class Sensors:
 
     def _gps_fix(self, s: SensorSpec) -> GpsFix:
         p, v = self._truth[0]  # gps_latency_periods ago once the ring is full (the first truth before)
-        g = self._gps_rng.gauss
+        g = self._gps_rng
         w = self.gps_wander
         if s.gps_wander_m > 0.0:
             a, sd = self._wander_a, self._wander_sd
-            w[0] = a * w[0] + g(0.0, sd)
-            w[1] = a * w[1] + g(0.0, sd)
-            w[2] = a * w[2] + g(0.0, sd)
+            w[0] = a * w[0] + g.gauss(0.0, sd)
+            w[1] = a * w[1] + g.gauss(0.0, sd)
+            w[2] = a * w[2] + g.gauss(0.0, sd)
         sh, sv, svh, svv = s.gps_pos_noise_m, s.gps_alt_noise_m, s.gps_vel_noise_mps, s.gps_vel_down_noise_mps
-        n, e, d = p[0] + w[0] + g(0.0, sh), p[1] + w[1] + g(0.0, sh), p[2] + w[2] + g(0.0, sv)
-        vel = (v[0] + g(0.0, svh), v[1] + g(0.0, svh), v[2] + g(0.0, svv))
+        n = p[0] + w[0] + g.gauss(0.0, sh)
+        e = p[1] + w[1] + g.gauss(0.0, sh)
+        d = p[2] + w[2] + g.gauss(0.0, sv)
+        vel = (v[0] + g.gauss(0.0, svh), v[1] + g.gauss(0.0, svh), v[2] + g.gauss(0.0, svv))
         if not self._gps_available:
             return NO_FIX  # drawn all the same: the noise after the outage is the one without it
         lat, lon, alt = ned_to_geodetic(self.home, n, e, d)

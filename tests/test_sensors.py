@@ -14,6 +14,7 @@ from airframes import AirframeError, load_airframe, with_loop_rate
 from airframes.schema import SensorSpec, parse_airframe
 from mavlink_dialect import mavlink, new_mav
 from simulator import messages
+from simulator.gaussian import NormalStream
 from simulator.rigid_body import quat_from_euler, rotate_ned_to_body
 from simulator.sensors import (
     LEGACY_GPS_DIVIDER,
@@ -129,6 +130,21 @@ def test_realistic_model_is_seeded_and_bit_reproducible() -> None:
     assert ra == rb  # NamedTuples of floats: equal means bit-identical (no NaN outside NO_FIX)
     assert ra != rc
     assert a.gyro_bias == b.gyro_bias and a.accel_bias == b.accel_bias
+
+
+def test_normal_stream_draws_random_gauss_numbers_bit_for_bit() -> None:
+    """NormalStream (the sensors' normal draws, compiled) against random.Random.gauss itself: the same
+    generator state gives the same numbers, pairs and odd counts alike, whatever mu and sigma."""
+    ours, ref = NormalStream(random.Random("trirotor-sensors:3:imu")), random.Random("trirotor-sensors:3:imu")
+    draws = [(0.0, 1.0), (0.0, 4.887e-5), (2.5, 0.1), (-1.0, 3.0), (0.0, 0.0)]
+    for k in range(5001):
+        mu, sigma = draws[k % len(draws)]
+        assert ours.gauss(mu, sigma) == ref.gauss(mu, sigma), k
+    # and the stream is the sensors': a realistic model's first six IMU draws are its turn-on biases
+    s, rng = Sensors({}, 3, spec=SensorSpec()), random.Random("trirotor-sensors:3:imu")
+    spec = SensorSpec()
+    assert s.gyro_bias == [rng.gauss(0.0, spec.gyro_bias_rad_s) for _ in range(3)]
+    assert s.accel_bias == [rng.gauss(0.0, spec.accel_bias_mps2) for _ in range(3)]
 
 
 def test_sensor_groups_draw_from_their_own_streams() -> None:

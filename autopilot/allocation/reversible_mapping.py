@@ -52,7 +52,7 @@ import numpy as np
 
 from airframes import Airframe
 from autopilot.allocation.arm_sets import HALF_BALL, INTERVAL, SECTOR, ArmSet, contains, project
-from autopilot.allocation.common import finite_request, rows_times, rows_times9
+from autopilot.allocation.common import finite_request, rows6, rows9, rows_times, rows_times9
 from autopilot.allocation.decoupled_prioritized import SHORT_STATE, DecoupledPrioritized, _Arm
 from autopilot.allocation.effectiveness import effectiveness_matrix, theta_inverse
 from autopilot.allocation.health_report import HealthAware, axes_not_achieved
@@ -80,7 +80,7 @@ class _Plan:
                  decoupled: DecoupledPrioritized | None = None, nominal: bool = False) -> None:
         self.arms = arms
         self.n_v = a.shape[1]
-        self.t_rows = [tuple(float(x) for x in row) for row in t]
+        self.t_rows = rows6(t)
         _, sv, vt = np.linalg.svd(a)
         rank = int(np.sum(sv > 1e-9 * (sv[0] if sv.size else 1.0)))
         null = vt[rank:].T  # orthonormal basis of ker A, (n_v x n_v - rank)
@@ -121,6 +121,7 @@ class ReversibleMappingAllocator(HealthAware):
         self.B = b
         self.pinv = pinv
         self._b_rows = [tuple(float(x) for x in row) for row in b]
+        self._b_rows9 = rows9(b) if b.shape[1] == 9 else None  # three arms (every tri-rotor): the typed product
         self._last_tilts: list[tuple[float, float]] = [(0.0, 0.0)] * n_arms
         # output channel bookkeeping for the saturation mask
         self._motor_bit = [0] * n_arms
@@ -242,6 +243,14 @@ class ReversibleMappingAllocator(HealthAware):
     def _feasible(self, v: list[float], r_min: float) -> bool:
         rmin2 = r_min * r_min
         radius = self._radius
+        if self._plan.free_arms:  # every arm a HALF_BALL at offset 3 i (written out: no NamedTuple per arm)
+            for i in range(self.n_arms):
+                ca, cb, c0 = v[3 * i], v[3 * i + 1], v[3 * i + 2]
+                n2 = ca * ca + cb * cb + c0 * c0
+                r = radius[i]
+                if not (c0 >= 0.0 and rmin2 <= n2 <= r * r):  # (NaN fails too)
+                    return False
+            return True
         for arm in self._plan.arms:
             o = arm.offset
             if arm.set.kind == HALF_BALL:
@@ -384,19 +393,18 @@ class ReversibleMappingAllocator(HealthAware):
         last = self._last_tilts
         motor_bit, tilt_bits = self._motor_bit, self._tilt_bits
         sat_lo, sat_hi = lo + SAT_TOL, hi - SAT_TOL
-        sqrt, hypot, atan2, sin, cos = math.sqrt, math.hypot, math.atan2, math.sin, math.cos
-        thrust = []
-        tilts = []
+        thrust: list[float] = []
+        tilts: list[tuple[float, float]] = []
         achieved_c: list[float] = []
         sat = 0
         for i in range(self.n_arms):
             ca, cb, c0 = v[3 * i], v[3 * i + 1], v[3 * i + 2]
-            f = sqrt(ca * ca + cb * cb + c0 * c0)  # theta_inverse, eqs. (25)-(27)
+            f = math.sqrt(ca * ca + cb * cb + c0 * c0)  # theta_inverse, eqs. (25)-(27)
             if f < low:
                 alpha, beta = last[i]
                 exact = False
             else:
-                alpha, beta = atan2(ca, c0), atan2(cb, hypot(ca, c0))
+                alpha, beta = math.atan2(ca, c0), math.atan2(cb, math.hypot(ca, c0))
             r = radius[i]
             f = r if f > r else f
             alpha = lo if alpha < lo else hi if alpha > hi else alpha
@@ -410,12 +418,15 @@ class ReversibleMappingAllocator(HealthAware):
                 sat |= tilt_bits[i][0]
             if beta <= sat_lo or beta >= sat_hi:
                 sat |= tilt_bits[i][1]
-            cb_ = cos(beta)
-            achieved_c += (f * sin(alpha) * cb_, f * sin(beta), f * cos(alpha) * cb_)
+            cb_ = math.cos(beta)
+            achieved_c.append(f * math.sin(alpha) * cb_)
+            achieved_c.append(f * math.sin(beta))
+            achieved_c.append(f * math.cos(alpha) * cb_)
         self._last_tilts = tilts
-        ach = (rows_times9(self._b_rows, achieved_c) if len(achieved_c) == 9
+        b9 = self._b_rows9
+        ach = (rows_times9(b9, achieved_c) if b9 is not None and len(achieved_c) == 9
                else [sum(map(mul, row, achieved_c)) for row in self._b_rows])
-        achieved = Wrench(*ach)
+        achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         a0, a1, a2, a3, a4, a5 = ach
         u0, u1, u2, u3, u4, u5 = u
         feasible = exact and max(abs(a0 - u0), abs(a1 - u1), abs(a2 - u2), abs(a3 - u3), abs(a4 - u4),

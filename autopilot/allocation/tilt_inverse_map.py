@@ -39,7 +39,7 @@ import numpy as np
 
 from airframes import Airframe
 from autopilot.allocation.arm_sets import INTERVAL, SECTOR, ArmSet, contains, project
-from autopilot.allocation.common import finite_request, rows_times
+from autopilot.allocation.common import finite_request, rows6, rows_times
 from autopilot.allocation.health_report import HealthAware, axes_not_achieved
 from autopilot.allocation.prioritized import (
     PrioritizedLeastSquares,
@@ -70,7 +70,7 @@ class _Plan:
         self.sets = sets
         self.stuck = stuck  # the fixed angle of an INTERVAL arm, NaN otherwise
         self.offsets = [sum(s.k for s in sets[:j]) for j in range(len(sets))]
-        self.t_rows = [tuple(float(x) for x in row) for row in t]
+        self.t_rows = rows6(t)
         self.solver = solver
 
 
@@ -85,7 +85,7 @@ class TiltInverseMapAllocator(HealthAware):
         if e.shape != (6, 6) or abs(np.linalg.det(e)) < 1e-12 * np.linalg.norm(e) ** 6:
             raise ValueError("tilt_inverse_map needs three single-joint arms with an invertible effectiveness")
         self.E = e
-        self._e_rows = [tuple(float(x) for x in row) for row in e]
+        self._e_rows = rows6(e)
         self._einv = np.linalg.inv(e)
         self.n_props = [a.n_props for a in arms]
         self.k_f = airframe.motor.thrust_coefficient
