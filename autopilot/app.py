@@ -314,8 +314,13 @@ class Autopilot:
         if self._pending_attitude is not None and live:
             self.navigator.set_attitude_goal(self._pending_attitude)
 
-    def actuator_message(self, time_usec: int, lockstep: bool) -> Any:
+    def actuator_fields(self, time_usec: int, lockstep: bool) -> tuple[int, list[float], int, int]:
+        """HIL_ACTUATOR_CONTROLS's constructor arguments (time_usec, controls, mode, flags): the answer of the
+        period, packed from them without a message object (FramePacker.pack_fields)."""
         mode = ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.commander.status.armed:
             mode |= ml.MAV_MODE_FLAG_SAFETY_ARMED
-        return ml.MAVLink_hil_actuator_controls_message(time_usec, self.controls, mode, 1 if lockstep else 0)
+        return time_usec, self.controls, mode, 1 if lockstep else 0
+
+    def actuator_message(self, time_usec: int, lockstep: bool) -> Any:
+        return ml.MAVLink_hil_actuator_controls_message(*self.actuator_fields(time_usec, lockstep))

@@ -185,7 +185,7 @@ class Runner:
         self.costs = PeriodCosts()  # wall time per section of the lockstep period, printed at exit
 
     def _answer(self, time_usec: int, lockstep: bool) -> None:
-        self.sim.send(self.ap.actuator_message(time_usec, lockstep))
+        self.sim.send_fields(ml.MAVLink_hil_actuator_controls_message, *self.ap.actuator_fields(time_usec, lockstep))
         for m in self.ap.sim_outbox:
             self.sim.send(m)
         self.ap.sim_outbox.clear()

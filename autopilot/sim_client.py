@@ -163,6 +163,14 @@ class SimClient:
             raise SimLinkLost(e.cause, e.reason) from e
         self.watchdog.answered(time.monotonic())
 
+    def send_fields(self, cls: Any, *args: Any) -> None:
+        """send(cls(*args)) without making the message (FramePacker.pack_fields): the answer of every period."""
+        try:
+            self.transport.send(self.packer.pack_fields(cls, *args))
+        except LinkLost as e:
+            raise SimLinkLost(e.cause, e.reason) from e
+        self.watchdog.answered(time.monotonic())
+
     def try_send(self, msg: Any) -> bool:
         """Send if the link still takes it (a last word to a stalled simulator); never raises."""
         try:

@@ -32,6 +32,10 @@ class _Objects:
     def pack(msg: Any) -> Any:
         return msg
 
+    @staticmethod
+    def pack_fields(cls: Any, *args: Any) -> Any:
+        return cls(*args)
+
 
 class InProcessFlight:
     def __init__(self, airframe: str, seed: int = 1) -> None:

@@ -8,6 +8,10 @@ does), then trims, frames and checksums the payload as MAVLink 2 does (CRC_EXTRA
 
     packer = FramePacker(src_system=1, src_component=25)
     frame = packer.pack(msg)      # == bytes(msg.pack(mav)) for a mav of the same ids and seq
+    frame = packer.pack_fields(cls, *args)   # == packer.pack(cls(*args)), without making the message
+
+``pack_fields`` takes the constructor's arguments (the hot frames of the sim link are built every period
+only to be packed: the message object was a third of the cost of such a frame).
 
 Unsigned frames only (the sim link is never signed); a type with a char[] field is packed by
 pymavlink itself. The sequence number counts frames (mod 256) as ``MAVLink.send`` does.
@@ -16,6 +20,7 @@ tests/test_fast_packer.py proves the bytes equal to pymavlink's.
 
 from __future__ import annotations
 
+import keyword
 import struct
 from collections.abc import Callable
 from typing import Any
@@ -39,6 +44,21 @@ def _payload_function(cls: Any) -> Callable[[Any], bytes] | None:
     return namespace["payload"]  # type: ignore[no-any-return]
 
 
+def _fields_function(cls: Any) -> Callable[..., bytes] | None:
+    """``lambda a, b: S.pack(b, a[0], a[1], ...)``: the payload of ``cls(a, b)`` from the constructor's arguments
+    (cls.fieldnames order) in wire order, compiled once; None where _payload_function is None (or a field's name
+    cannot be a parameter's)."""
+    if _payload_function(cls) is None or any(keyword.iskeyword(n) for n in cls.fieldnames):
+        return None
+    args = []
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        args += [name] if n == 0 else [f"{name}[{k}]" for k in range(n)]
+    namespace = {"S": cls.unpacker}
+    exec(f"def payload({', '.join(cls.fieldnames)}):\n    return S.pack({', '.join(args)})\n",  # noqa: S102
+         namespace)
+    return namespace["payload"]  # type: ignore[no-any-return]
+
+
 def _crc(frame_without_marker: bytes, crc_extra: int) -> int:
     if mavlink.mcrf4xx is not None:
         return int(mavlink.mcrf4xx(bytes((crc_extra,)), mavlink.mcrf4xx(frame_without_marker, 0xFFFF)))
@@ -53,6 +73,7 @@ class FramePacker:
         self.src_component = src_component
         self.seq = 0
         self._payload: dict[int, Callable[[Any], bytes] | None] = {}
+        self._fields: dict[int, Callable[..., bytes] | None] = {}
         self._mav: Any = None  # a pymavlink MAVLink for the types with char fields, made when first needed
 
     def pack(self, msg: Any) -> bytes:
@@ -64,7 +85,20 @@ class FramePacker:
             payload_of = self._payload[cls.id] = _payload_function(cls)
         if payload_of is None:
             return self._pymavlink_pack(msg)
-        payload = payload_of(msg).rstrip(b"\x00")
+        return self._frame(cls, payload_of(msg))
+
+    def pack_fields(self, cls: Any, *args: Any) -> bytes:
+        """``pack(cls(*args))``'s frame, without making the message (args: the constructor's, in its order)."""
+        try:
+            fields_of = self._fields[cls.id]
+        except KeyError:
+            fields_of = self._fields[cls.id] = _fields_function(cls)
+        if fields_of is None:
+            return self.pack(cls(*args))
+        return self._frame(cls, fields_of(*args))
+
+    def _frame(self, cls: Any, payload: bytes) -> bytes:
+        payload = payload.rstrip(b"\x00")
         if not payload:
             payload = b"\x00"  # MAVLink 2 keeps at least one payload byte
         msg_id = cls.id

@@ -24,7 +24,8 @@ class _Plan:
     """How to turn one message type's payload into the attributes of its message object: a function
     generated once from the type's wire layout (``{"time_usec": t[0], "controls": list(t[2:18]), ...}``)."""
 
-    __slots__ = ("cls", "unpack", "size", "fields", "constant")
+    __slots__ = ("cls", "unpack", "size", "fields", "lean_cls")
+    lean_cls: Any
 
     def __init__(self, cls: Any) -> None:
         self.cls = cls
@@ -40,10 +41,13 @@ class _Plan:
         self.fields = namespace["fields"]
         # what pymavlink's decode sets besides the fields and the header, the same for every frame (the instance
         # field: mavutil keeps a multi-instance type's latest per instance by it); its _payload and _crc, which
-        # mavutil never reads, are left None
-        self.constant = {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname,
-                         "_signed": False, "_link_id": None, "_instances": None,
-                         "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
+        # mavutil never reads, are left None. Held by a subclass of the type, once, instead of copied into
+        # every message: a third of the time of a frame's decode (the message reads the same either way)
+        constant = {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname,
+                    "_signed": False, "_link_id": None, "_instances": None,
+                    "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
+        self.lean_cls = type(cls.__name__, (cls,), {"__module__": cls.__module__, "__qualname__": cls.__qualname__,
+                                                    "__doc__": cls.__doc__, **constant})
 
 
 _CRC_EXTRA_BYTES = [bytes((k,)) for k in range(256)]
@@ -58,14 +62,14 @@ def _crc(frame: bytes, plen: int, crc_extra: int) -> int:
 
 
 def _build(plan: _Plan, payload: bytes, frame: bytes) -> Any:
-    """The message object pymavlink's decode would build, without its generic per-field work."""
-    cls = plan.cls
+    """The message object pymavlink's decode would build (an instance of the type, reading the same), without
+    its generic per-field work."""
+    cls: Any = plan.lean_cls
     msg = cls.__new__(cls)
-    d = msg.__dict__
-    d.update(plan.constant)
+    d = plan.fields(plan.unpack(payload))
     d["_header"] = mavlink.MAVLink_header(cls.id, frame[2], frame[3], frame[1], frame[4], frame[5], frame[6])
     d["_msgbuf"] = bytearray(frame)
-    d.update(plan.fields(plan.unpack(payload)))
+    msg.__dict__ = d
     return msg
 
 

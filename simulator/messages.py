@@ -14,6 +14,10 @@ One control period's batch, in this order (the autopilot relies on it):
 All carry the same time_usec (sim time, µs, 0 at start). Units are MAVLink's: see each
 builder. Per-arm arrays have three entries; arms beyond three are not reported, missing
 arms and joints are NaN.
+
+Each builder has a ``*_fields`` twin giving its message type's constructor arguments: the lockstep loop
+packs those (FramePacker.pack_fields) instead of making a message object every period only to pack it;
+the builders, for everyone else, make the message of the same arguments.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ from mavlink_dialect import mavlink
 from simulator.environment import Accel6
 from simulator.sensors import GpsFix, ImuBaroMag, Sensors, ned_to_geodetic
 from simulator.vehicle import VehicleRecord
+
+Fields = tuple[Any, ...]  # a message type's constructor arguments, in its order
 
 SLOW_DIVIDER = 25  # 250 Hz / 25 = 10 Hz GPS and status
 HIL_SENSOR_FIELDS_UPDATED = 0x1FFF  # accel, gyro, mag (x,y,z each), abs/diff pressure, pressure alt, temp
@@ -69,14 +75,25 @@ def _i32(x: float) -> int:
     return _int(x, -(2**31), 2**31 - 1)
 
 
-def local_truth(t_us: int, r: VehicleRecord) -> Any:
+TRI_LOCAL_TRUTH = mavlink.MAVLink_tri_local_truth_message
+HIL_STATE_QUATERNION = mavlink.MAVLink_hil_state_quaternion_message
+TRI_ACTUATOR_STATE = mavlink.MAVLink_tri_actuator_state_message
+TRI_SIM_STATUS = mavlink.MAVLink_tri_sim_status_message
+HIL_GPS = mavlink.MAVLink_hil_gps_message
+HIL_SENSOR = mavlink.MAVLink_hil_sensor_message
+
+
+def local_truth_fields(t_us: int, r: VehicleRecord) -> Fields:
     """TRI_LOCAL_TRUTH: NED position (m) and velocity (m/s) from the origin, on_ground 0/1, the
     attitude quaternion (w, x, y, z), the body rates (rad/s, FRD)."""
-    return mavlink.MAVLink_tri_local_truth_message(t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q),
-                                                   *r.omega_frd)
+    return (t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q), *r.omega_frd)
 
 
-def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Any:
+def local_truth(t_us: int, r: VehicleRecord) -> Any:
+    return TRI_LOCAL_TRUTH(*local_truth_fields(t_us, r))
+
+
+def state_quaternion_fields(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Fields:
     """HIL_STATE_QUATERNION (truth): q (w,x,y,z) body FRD -> NED; body rates rad/s; lat/lon
     degE7; alt mm AMSL; vx/vy/vz NED cm/s; air speeds cm/s (|v - wind|); xacc/yacc/zacc the
     specific force in body FRD in mG (what an ideal accelerometer reads: (0, 0, -1000) at rest)."""
@@ -84,7 +101,7 @@ def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tu
     vx, vy, vz = r.v_ned
     air = math.sqrt((vx - wind_ned[0]) ** 2 + (vy - wind_ned[1]) ** 2 + (vz - wind_ned[2]) ** 2) * 100.0
     ax, ay, az = r.specific_force_frd
-    return mavlink.MAVLink_hil_state_quaternion_message(
+    return (
         t_us,
         list(r.q),
         *r.omega_frd,
@@ -102,12 +119,16 @@ def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tu
     )
 
 
-def actuator_state(t_us: int, r: VehicleRecord) -> Any:
+def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Any:
+    return HIL_STATE_QUATERNION(*state_quaternion_fields(t_us, r, sensors, wind_ned))
+
+
+def actuator_state_fields(t_us: int, r: VehicleRecord) -> Fields:
     """TRI_ACTUATOR_STATE: rotor speeds rad/s (signed for torque-driven rotors), arm thrusts N
     (n_prop k_f w^2, commanded from the commanded speed; NaN commands where the motor takes a
     torque), tilt_a/tilt_b = first/second joint of each arm in rad; motor_torque_cmd N m (NaN for
     speed-controlled motors)."""
-    return mavlink.MAVLink_tri_actuator_state_message(
+    return (
         t_us,
         _arr3(r.rotor_speed_cmd),
         _arr3(r.rotor_speed),
@@ -121,22 +142,31 @@ def actuator_state(t_us: int, r: VehicleRecord) -> Any:
     )
 
 
-def sim_status(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: Accel6, real_time_factor: float) -> Any:
+def actuator_state(t_us: int, r: VehicleRecord) -> Any:
+    return TRI_ACTUATOR_STATE(*actuator_state_fields(t_us, r))
+
+
+def sim_status_fields(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: Accel6,
+                      real_time_factor: float) -> Fields:
     """TRI_SIM_STATUS: faults bitmask, applied disturbance (m/s^2 on u v w, rad/s^2 on p q r)."""
     bits = 0
     for name, on in faults.items():
         if on:
             bits |= FAULT_BITS[name]
-    return mavlink.MAVLink_tri_sim_status_message(t_us, bits, int(disturbance_active), list(d), float(real_time_factor))
+    return (t_us, bits, int(disturbance_active), list(d), float(real_time_factor))
 
 
-def hil_gps(t_us: int, fix: GpsFix) -> Any:
+def sim_status(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: Accel6, real_time_factor: float) -> Any:
+    return TRI_SIM_STATUS(*sim_status_fields(t_us, faults, disturbance_active, d, real_time_factor))
+
+
+def hil_gps_fields(t_us: int, fix: GpsFix) -> Fields:
     """HIL_GPS: the fix's own fix type, eph/epv (cm) and satellites; degE7, alt mm AMSL, velocities
     cm/s, cog cdeg, yaw 0 (no heading). Without a fix (NaN position) the integers are 0."""
     vn, ve, vd = fix.v_ned
     ground = math.hypot(vn, ve)
     cog = round(math.degrees(math.atan2(ve, vn)) * 100.0) % 36000 if ground > 0.1 else 65535  # NaN: not > 0.1
-    return mavlink.MAVLink_hil_gps_message(
+    return (
         t_us,
         fix.fix_type,
         _i32(fix.lat_deg * 1e7),
@@ -155,10 +185,14 @@ def hil_gps(t_us: int, fix: GpsFix) -> Any:
     )
 
 
-def hil_sensor(t_us: int, s: ImuBaroMag) -> Any:
+def hil_gps(t_us: int, fix: GpsFix) -> Any:
+    return HIL_GPS(*hil_gps_fields(t_us, fix))
+
+
+def hil_sensor_fields(t_us: int, s: ImuBaroMag) -> Fields:
     """HIL_SENSOR: specific force m/s^2 and rates rad/s in body FRD, field gauss, pressure hPa,
     diff_pressure 0 (no airspeed sensor), pressure_alt m AMSL, temperature degC."""
-    return mavlink.MAVLink_hil_sensor_message(
+    return (
         t_us,
         *s.accel_frd,
         *s.gyro_frd,
@@ -170,3 +204,7 @@ def hil_sensor(t_us: int, s: ImuBaroMag) -> Any:
         HIL_SENSOR_FIELDS_UPDATED,
         0,
     )
+
+
+def hil_sensor(t_us: int, s: ImuBaroMag) -> Any:
+    return HIL_SENSOR(*hil_sensor_fields(t_us, s))

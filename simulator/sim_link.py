@@ -186,6 +186,10 @@ class SimLink:
     def pack(self, msg: Any) -> bytes:
         return self._tx.pack(msg)
 
+    def pack_fields(self, cls: Any, *args: Any) -> bytes:
+        """pack(cls(*args)) without making the message (the lockstep batch, every period)."""
+        return self._tx.pack_fields(cls, *args)
+
     def send_frames(self, frames: Sequence[bytes]) -> bool:
         return self.transport.send(b"".join(frames))
 

@@ -34,6 +34,27 @@ def test_same_bytes_as_pymavlink(data):
     assert [packer.pack(m) for m in msgs] == expected
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_packing_the_constructor_arguments_gives_the_messages_bytes(data):
+    """pack_fields(cls, *args) == pack(cls(*args)) for every hot type and a char type (which it packs through
+    the message), sequence numbers counted alike."""
+    msgs = [random_message(data.draw) for _ in range(data.draw(st.integers(1, 12)))]
+    ids = (data.draw(st.integers(1, 255)), data.draw(st.integers(0, 255)))
+    by_message, by_fields = FramePacker(*ids), FramePacker(*ids)
+    by_message.seq = by_fields.seq = data.draw(st.integers(0, 255))
+    expected = [by_message.pack(m) for m in msgs]
+    got = [by_fields.pack_fields(type(m), *constructor_arguments(m)) for m in msgs]
+    assert got == expected == pymavlink_frames(msgs, *ids, (by_message.seq - len(msgs)) % 256)
+    assert by_fields.seq == by_message.seq
+
+
+def constructor_arguments(m):
+    if isinstance(m, ml.MAVLink_statustext_message):  # the constructor takes bytes, the message holds a str
+        return (m.severity, m.text.encode(), m.id, m.chunk_seq)
+    return [getattr(m, name) for name in type(m).fieldnames]
+
+
 def test_all_zero_payload_keeps_one_byte_and_the_sequence_wraps():
     packer = FramePacker(1, 25)
     packer.seq = 255

@@ -101,11 +101,14 @@ def test_every_numeric_type_decodes_as_pymavlink_does(data):
     assert [fields(m) for m in got] == [fields(m) for m in expected]
     assert [m.get_seq() for m in got] == [m.get_seq() for m in expected]
     assert [bytes(m.get_msgbuf()) for m in got] == frames
-    assert [private(m) for m in got] == [private(m) for m in expected]  # the instance field mavutil files by
+    # the instance field mavutil files by, and the rest of what pymavlink's decode sets, read as mavutil reads it
+    assert [private(m, e) for m, e in zip(got, expected, strict=True)] == [private(e, e) for e in expected]
+    assert all(isinstance(m, type(e)) and m.get_type() == e.get_type() for m, e in zip(got, expected, strict=True))
 
 
-def private(m):
-    """What pymavlink's decode sets on a message besides its fields, header and frame (and _payload and _crc,
-    which the lean parser leaves None: nothing in mavutil reads them)."""
+def private(m, like):
+    """What pymavlink's decode sets on ``like`` besides its fields, header and frame (and _payload and _crc, which
+    the lean parser leaves None: nothing in mavutil reads them), as attributes of m (the lean parser's message
+    holds the ones common to every frame of its type on a subclass of the type)."""
     skip = ("_header", "_msgbuf", "_payload", "_crc")
-    return {k: v for k, v in vars(m).items() if k.startswith("_") and k not in skip}
+    return {k: getattr(m, k) for k in vars(like) if k.startswith("_") and k not in skip}

@@ -327,6 +327,9 @@ class _PackOnly:
     def pack(self, msg: object) -> bytes:
         return bytes(msg.pack(self._tx))  # type: ignore[attr-defined]
 
+    def pack_fields(self, cls: type, *args: object) -> bytes:  # pymavlink's bytes of the message of these fields
+        return self.pack(cls(*args))
+
 
 def proposed_batch(loop: object) -> tuple[list[bytes], bytes]:
     """simulator/lockstep.py SimLoop._batch with Sensors.sample (the change asked of the lead)."""
