@@ -429,8 +429,9 @@ class ReversibleMappingAllocator(HealthAware):
         achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         a0, a1, a2, a3, a4, a5 = ach
         u0, u1, u2, u3, u4, u5 = u
-        feasible = exact and max(abs(a0 - u0), abs(a1 - u1), abs(a2 - u2), abs(a3 - u3), abs(a4 - u4),
-                                 abs(a5 - u5)) < 1e-6
+        # every axis within 1e-6, compared one by one (compiled: no call of the builtin max on six boxed floats)
+        feasible = (exact and abs(a0 - u0) < 1e-6 and abs(a1 - u1) < 1e-6 and abs(a2 - u2) < 1e-6
+                    and abs(a3 - u3) < 1e-6 and abs(a4 - u4) < 1e-6 and abs(a5 - u5) < 1e-6)
         self.axes_given_up = 0 if feasible else axes_not_achieved(u, ach, self.row_scale)
         return AllocationResult(ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, feasible,
                                 iterations)
