@@ -18,7 +18,7 @@ from autopilot.estimator_failsafe import EstimatorFailsafe
 from autopilot.failsafes import Failsafes, HealthView
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
-from autopilot.modes import CIRCLE_ONLY_MODES, HOVER_MODES, IMPLEMENTED, FlightMode
+from autopilot.modes import CIRCLE_ONLY_MODES, HOVER_MODES, IMPLEMENTED, FlightMode, mode_name
 from autopilot.types import VehicleState
 
 HOVERING = Capabilities(hover=True, independent_attitude=True, circle_motion=False, no_hover_reason="")
@@ -100,17 +100,20 @@ class Commander:
     def offboard_stream_alive(self, t: float) -> bool:
         return t - self.last_setpoint_t <= self.offboard_timeout
 
-    def refusal(self, mode: FlightMode) -> str:
-        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide."""
+    def refusal(self, mode: FlightMode, ardupilot: bool = False) -> str:
+        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide. ardupilot:
+        the modes named as ArduCopter names them (GUIDED, CIRCLE), for a station that speaks ArduPilot's."""
+        name = mode_name(mode, ardupilot)
         if mode not in IMPLEMENTED:
-            return f"mode {mode.label} is not implemented"
+            return f"mode {name} is not implemented"
         caps = self.capabilities
+        circle = mode_name(FlightMode.ORBIT, ardupilot)
         if mode in HOVER_MODES and not caps.hover:
-            return f"{mode.label} refused: {caps.no_hover_reason}; it circles (DO_ORBIT, ORBIT)"
+            return f"{name} refused: {caps.no_hover_reason}; it circles (DO_ORBIT, {circle})"
         if mode == FlightMode.AUTO_MISSION and not caps.hover:
-            return f"{mode.label} refused: {caps.no_hover_reason}; missions fly waypoints"
+            return f"{name} refused: {caps.no_hover_reason}; missions fly waypoints"
         if mode in CIRCLE_ONLY_MODES and not caps.circle_motion:
-            return f"{mode.label} refused: circle motion is for airframes that cannot hover; use DO_ORBIT"
+            return f"{name} refused: circle motion is for airframes that cannot hover; use DO_ORBIT"
         return ""
 
     def selectable(self, mode: FlightMode) -> bool:
@@ -165,13 +168,15 @@ class Commander:
         """A ground station's HEARTBEAT (MAV_TYPE_GCS) arrived: the link-loss failsafe's input."""
         self.failsafes.gcs_heartbeat(t)
 
-    def set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
+    def set_mode(self, mode: FlightMode, t: float, guided: bool = False,
+                 ardupilot: bool = False) -> tuple[int, str]:
         """guided: OFFBOARD as ArduPilot's GUIDED, which MAVProxy's `mode GUIDED` means: no setpoint
         stream needed first, a position target holds until the next one (no stream-loss failsafe),
-        and being armed on the ground is no take-off (NAV_TAKEOFF is)."""
+        and being armed on the ground is no take-off (NAV_TAKEOFF is). ardupilot: the station speaks
+        ArduPilot's modes, so a refusal names them as ArduCopter does."""
         if mode not in IMPLEMENTED:
-            return UNSUPPORTED, f"mode {mode.label} is not implemented"
-        why = self.refusal(mode)
+            return UNSUPPORTED, f"mode {mode_name(mode, ardupilot)} is not implemented"
+        why = self.refusal(mode, ardupilot)
         if why:
             return DENIED, why
         s = self.state

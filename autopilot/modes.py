@@ -69,6 +69,17 @@ ARDUPILOT_NUMBER = {
     FlightMode.ORBIT: 7,
 }
 
+# ArduCopter's name of each number above: what a refusal calls the mode for an ArduPilot-speaking station
+ARDUPILOT_NAME = {3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 7: "CIRCLE", 9: "LAND", 16: "POSHOLD"}
+
+
+def mode_name(mode: FlightMode, ardupilot: bool = False) -> str:
+    """The mode as the station's own autopilot calls it: PX4's label, or ArduCopter's name (GUIDED, CIRCLE)."""
+    if ardupilot and mode != FlightMode.AUTO_TAKEOFF:  # ArduCopter has no take-off mode (GUIDED's climb)
+        return ARDUPILOT_NAME[ARDUPILOT_NUMBER[mode]]
+    return mode.label
+
+
 # Modes this build can fly; the others are known names refused with a reason.
 IMPLEMENTED = {
     FlightMode.POSCTL,

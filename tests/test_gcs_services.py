@@ -42,9 +42,9 @@ class MemoryTransport:
 class Bench:
     """An autopilot, disconnected from any simulator, ticked by hand."""
 
-    def __init__(self, params_file=None) -> None:
+    def __init__(self, params_file=None, airframe: str = "tilt_tri_2dof") -> None:
         self.t = MemoryTransport()
-        af = load_airframe("tilt_tri_2dof")
+        af = load_airframe(airframe)
         # the ground-truth estimator: no sensor stream here for an EKF to align on
         self.ap = Autopilot(af, GcsLink([self.t]), params_file=params_file, estimator_name="ground_truth")
         # the truth of a vehicle at rest on its gear, once, as a simulator would send it: a state
@@ -57,8 +57,8 @@ class Bench:
         self.rx = new_mav(255, 190)
         self.time_us = 0
 
-    def send(self, msg: Any, peer=GCS_PEER) -> None:
-        self.t.inbox.append((msg.pack(self.gcs), peer))
+    def send(self, msg: Any, peer=GCS_PEER, mav: Any = None) -> None:
+        self.t.inbox.append((msg.pack(mav or self.gcs), peer))
 
     def tick(self, n: int = 1) -> list[Any]:
         """Run n ticks; every message the autopilot sent meanwhile, in order."""
@@ -273,3 +273,25 @@ def test_ardupilot_guided_needs_no_stream_and_keeps_its_target():
     b.send(ml.MAVLink_set_position_target_local_ned_message(0, 1, 1, 8, 3576, 1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
     b.tick(500)  # 2 s, twice the offboard-loss timeout
     assert st.mode.label == "OFFBOARD" and b.ap.navigator.position_goal.pos_ned[0] == pytest.approx(1.0)
+
+
+def test_a_refused_mode_is_named_as_the_stations_autopilot_names_it():
+    """The vehicle that cannot hover refuses a hold, and says so in the asking station's words: ArduCopter's
+    GUIDED and CIRCLE to one that speaks ArduPilot's modes (MAVProxy's `mode GUIDED`, DroneKit's SET_MODE),
+    PX4's OFFBOARD and ORBIT to the others (MAVSDK, QGC)."""
+    b = Bench(airframe="skew_tri_3in")
+    b.tick(5)
+
+    def refusal(msg: Any, mav: Any) -> str:
+        b.send(msg, mav=mav)
+        out = b.tick()
+        return "".join(m.text for m in of(out, "STATUSTEXT"))
+
+    mavproxy, mavsdk, dronekit = new_mav(255, 190), new_mav(245, 190), new_mav(250, 0)
+    guided = refusal(ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0), mavproxy)
+    assert guided.startswith("GUIDED refused: no hover equilibrium") and guided.endswith("(DO_ORBIT, CIRCLE)")
+    offboard = refusal(ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0), mavsdk)
+    assert offboard.startswith("OFFBOARD refused: no hover equilibrium") and offboard.endswith("(DO_ORBIT, ORBIT)")
+    loiter = refusal(ml.MAVLink_set_mode_message(1, 1, 5), dronekit)  # SET_MODE LOITER, as DroneKit sends it
+    assert loiter.startswith("LOITER refused: no hover equilibrium") and loiter.endswith("(DO_ORBIT, CIRCLE)")
+    assert b.ap.commander.status.mode.label == "AUTO.LOITER"  # refused: nothing changed (on the ground, disarmed)
