@@ -24,7 +24,7 @@ from autopilot.commander import Commander
 from autopilot.control.base import NO_DISTURBANCE, Disturbance
 from autopilot.gcs.handlers import HANDLERS
 from autopilot.gcs.link import COMPID, SYSID, GcsLink
-from autopilot.gcs.mode_style import ModeStyles
+from autopilot.gcs.mode_style import ARDUPILOT, ModeStyles
 from autopilot.gcs.telemetry import TelemetryScheduler, peer_variants
 from autopilot.gcs.tick_hooks import TICK_HOOKS
 from autopilot.guidance.circle_motion import make_circle_motion
@@ -216,11 +216,16 @@ class Autopilot:
             if handler is None:
                 continue
             self.current_message = msg  # who is asking: a command handler may need the sender
+            # a refusal names modes in the words of the station's autopilot (RTL, a mission, a reposition
+            # refused by the vehicle that cannot hover); a mode command that teaches the style says it itself
+            self.commander.ardupilot_names = self.mode_styles.style(msg) == ARDUPILOT
             try:
                 handler(self, msg)
             except Exception as e:  # the loop never dies of input
                 self.counters["handler_errors"] += 1
                 self.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"{msg.get_type()} dropped: {type(e).__name__}")
+            finally:
+                self.commander.ardupilot_names = False  # failsafes and the vehicle's own changes: PX4's names
         for reply in self.gcs_outbox:
             self.gcs.send(reply)
         self.gcs_outbox.clear()

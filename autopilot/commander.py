@@ -71,6 +71,7 @@ class Commander:
         self.mode_entries: dict[FlightMode, ModeEntry] = {}
         self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
         self.guided_climb = False  # a take-off flown in GUIDED, which stays GUIDED (ArduPilot's habit)
+        self.ardupilot_names = False  # the station being answered speaks ArduPilot's modes (set by the autopilot)
         # GUIDED goto speeds (path, climb, descent; None: the navigator's defaults), by DO_CHANGE_SPEED
         self.guided_speeds: tuple[float | None, float | None, float | None] = (None, None, None)
         # the actuator-health monitor's verdict (None: no monitor); the Autopilot binds its HealthMonitor
@@ -101,8 +102,10 @@ class Commander:
         return t - self.last_setpoint_t <= self.offboard_timeout
 
     def refusal(self, mode: FlightMode, ardupilot: bool = False) -> str:
-        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide. ardupilot:
-        the modes named as ArduCopter names them (GUIDED, CIRCLE), for a station that speaks ArduPilot's."""
+        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide. ardupilot
+        (or ``ardupilot_names``, the asking station's style while its message is handled): the modes named as
+        ArduCopter names them (GUIDED, CIRCLE), for a station that speaks ArduPilot's."""
+        ardupilot = ardupilot or self.ardupilot_names
         name = mode_name(mode, ardupilot)
         if mode not in IMPLEMENTED:
             return f"mode {name} is not implemented"
@@ -175,7 +178,7 @@ class Commander:
         and being armed on the ground is no take-off (NAV_TAKEOFF is). ardupilot: the station speaks
         ArduPilot's modes, so a refusal names them as ArduCopter does."""
         if mode not in IMPLEMENTED:
-            return UNSUPPORTED, f"mode {mode_name(mode, ardupilot)} is not implemented"
+            return UNSUPPORTED, f"mode {mode_name(mode, ardupilot or self.ardupilot_names)} is not implemented"
         why = self.refusal(mode, ardupilot)
         if why:
             return DENIED, why

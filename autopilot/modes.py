@@ -75,8 +75,9 @@ ARDUPILOT_NAME = {3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 7: "CIRCLE", 9:
 
 def mode_name(mode: FlightMode, ardupilot: bool = False) -> str:
     """The mode as the station's own autopilot calls it: PX4's label, or ArduCopter's name (GUIDED, CIRCLE)."""
-    if ardupilot and mode != FlightMode.AUTO_TAKEOFF:  # ArduCopter has no take-off mode (GUIDED's climb)
-        return ARDUPILOT_NAME[ARDUPILOT_NUMBER[mode]]
+    number = ARDUPILOT_NUMBER.get(mode)
+    if ardupilot and number is not None and mode != FlightMode.AUTO_TAKEOFF:  # no take-off mode in ArduCopter
+        return ARDUPILOT_NAME.get(number, mode.label)
     return mode.label
 
 

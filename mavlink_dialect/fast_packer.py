@@ -20,6 +20,7 @@ tests/test_fast_packer.py proves the bytes equal to pymavlink's.
 
 from __future__ import annotations
 
+import inspect
 import keyword
 import struct
 from collections.abc import Callable
@@ -53,10 +54,15 @@ def _fields_function(cls: Any) -> Callable[..., bytes] | None:
     args = []
     for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
         args += [name] if n == 0 else [f"{name}[{k}]" for k in range(n)]
+    init = inspect.signature(cls.__init__)
+    if list(init.parameters)[1:] != list(cls.fieldnames):
+        return None  # a constructor that is not the fields in order: packed through the message
     namespace = {"S": cls.unpacker}
     exec(f"def payload({', '.join(cls.fieldnames)}):\n    return S.pack({', '.join(args)})\n",  # noqa: S102
          namespace)
-    return namespace["payload"]  # type: ignore[no-any-return]
+    payload = namespace["payload"]
+    payload.__defaults__ = cls.__init__.__defaults__  # the extension fields' defaults (HIL_SENSOR.id, ...)
+    return payload  # type: ignore[no-any-return]
 
 
 def _crc(frame_without_marker: bytes, crc_extra: int) -> int:

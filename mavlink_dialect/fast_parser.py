@@ -39,15 +39,44 @@ class _Plan:
         namespace: dict[str, Any] = {}
         exec(f"def fields(t):\n    return {{{body}}}\n", namespace)  # noqa: S102 (our own text)
         self.fields = namespace["fields"]
-        # what pymavlink's decode sets besides the fields and the header, the same for every frame (the instance
-        # field: mavutil keeps a multi-instance type's latest per instance by it); its _payload and _crc, which
-        # mavutil never reads, are left None. Held by a subclass of the type, once, instead of copied into
-        # every message: a third of the time of a frame's decode (the message reads the same either way)
-        constant = {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname,
-                    "_signed": False, "_link_id": None, "_instances": None,
-                    "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
-        self.lean_cls = type(cls.__name__, (cls,), {"__module__": cls.__module__, "__qualname__": cls.__qualname__,
-                                                    "__doc__": cls.__doc__, **constant})
+        self.lean_cls = lean_class(cls)
+
+
+def _constants(cls: Any) -> dict[str, Any]:
+    """What pymavlink's decode sets besides the fields and the header, the same for every frame of cls (the
+    instance field: mavutil keeps a multi-instance type's latest per instance by it); its _payload and _crc,
+    which mavutil never reads, are left None."""
+    return {"_payload": None, "_crc": None, "_fieldnames": cls.fieldnames, "_type": cls.msgname, "_signed": False,
+            "_link_id": None, "_instances": None, "_instance_field": cls.instance_field,
+            "_instance_offset": cls.instance_offset}
+
+
+def _as_pymavlink(cls: Any, state: dict[str, Any]) -> Any:
+    """The pymavlink message of this state (what a pickled lean message comes back as)."""
+    msg = cls.__new__(cls)
+    msg.__dict__.update(_constants(cls))
+    msg.__dict__.update(state)
+    return msg
+
+
+def _reduce(msg: Any) -> tuple[Any, tuple[Any, dict[str, Any]]]:
+    return _as_pymavlink, (type(msg).__mro__[1], dict(msg.__dict__))
+
+
+_LEAN: dict[type, Any] = {}
+
+
+def lean_class(cls: Any) -> Any:
+    """The subclass of a pymavlink message type the lean decoder builds (one per type, shared by every
+    parser): it holds _constants(cls) as class attributes instead of copying them into every message, a third
+    of the time of a frame's decode. Its messages read as the type's do (get_type, to_dict, ==, isinstance,
+    every attribute mavutil reads) and pickle as the type's own messages; ``type(msg) is cls`` is False."""
+    lean = _LEAN.get(cls)
+    if lean is None:
+        lean = _LEAN[cls] = type(cls.__name__, (cls,), {"__module__": cls.__module__, "__qualname__": cls.__qualname__,
+                                                       "__doc__": cls.__doc__, "__reduce__": _reduce,
+                                                       **_constants(cls)})
+    return lean
 
 
 _CRC_EXTRA_BYTES = [bytes((k,)) for k in range(256)]

@@ -1,7 +1,8 @@
 """Normal draws from a ``random.Random``, bit for bit those of its ``gauss``, at a fraction of the cost.
 
 ``random.Random.gauss`` is written in Python (Lib/random.py): from the sensors' compiled code each of a
-period's 16 draws still ran the interpreter (about 0.5 µs each on this machine, half the sensors' time).
+period's 17 draws (IMU 12, magnetometer 3, barometer 2; 9 more when a GPS fix is due) still ran the
+interpreter (about 0.5 µs each on this machine, half the sensors' time).
 This is the same algorithm (Box-Muller, the second value of a pair kept for the next draw; the same
 operations in the same order, libm's log, sqrt, cos and sin, as Python's math module calls) over the
 generator's C ``random()``, so a seeded stream gives the same numbers as before, which

@@ -49,6 +49,17 @@ def test_packing_the_constructor_arguments_gives_the_messages_bytes(data):
     assert by_fields.seq == by_message.seq
 
 
+def test_packing_the_fields_takes_the_constructors_defaults():
+    """The extension fields a constructor defaults (HIL_SENSOR.id, HIL_GPS.id and yaw, TRI_LOCAL_TRUTH's q and
+    rates) may be left out of pack_fields as of the constructor."""
+    cases = [(ml.MAVLink_hil_sensor_message, (7, *[0.5] * 13, 0x1FFF)),
+             (ml.MAVLink_hil_gps_message, (7, 3, 473977420, 85455940, 488000, 100, 100, 50, 10, -20, 5, 9000, 10)),
+             (ml.MAVLink_tri_local_truth_message, (7, 1.0, 2.0, -3.0, 0.1, 0.2, 0.3, 0))]
+    by_message, by_fields = FramePacker(1, 1), FramePacker(1, 1)
+    for cls, args in cases:
+        assert by_fields.pack_fields(cls, *args) == by_message.pack(cls(*args))
+
+
 def constructor_arguments(m):
     if isinstance(m, ml.MAVLink_statustext_message):  # the constructor takes bytes, the message holds a str
         return (m.severity, m.text.encode(), m.id, m.chunk_seq)

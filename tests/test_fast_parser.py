@@ -112,3 +112,18 @@ def private(m, like):
     holds the ones common to every frame of its type on a subclass of the type)."""
     skip = ("_header", "_msgbuf", "_payload", "_crc")
     return {k: getattr(m, k) for k in vars(like) if k.startswith("_") and k not in skip}
+
+
+def test_lean_messages_pickle_as_pymavlinks_and_share_one_type_per_message_type():
+    """A decoded message is an instance of one subclass of its type, the same for every parser, and pickles
+    (multiprocessing, a user's cache) as the pymavlink message it stands for."""
+    import pickle
+
+    msg = ml.MAVLink_hil_sensor_message(123, *[0.25] * 13, 0x1FFF, 0)
+    frame = bytes(msg.pack(new_mav(1, 1)))
+    a, b = (FastParser(None, new_mav(1, 1)).parse_buffer(frame)[0] for _ in range(2))
+    assert type(a) is type(b) and isinstance(a, ml.MAVLink_hil_sensor_message)
+    back = pickle.loads(pickle.dumps(a))
+    assert type(back) is ml.MAVLink_hil_sensor_message
+    assert back == a and fields(back) == fields(a) and back.get_type() == "HIL_SENSOR"
+    assert back._instance_field == a._instance_field and bytes(back.get_msgbuf()) == frame

@@ -294,4 +294,10 @@ def test_a_refused_mode_is_named_as_the_stations_autopilot_names_it():
     assert offboard.startswith("OFFBOARD refused: no hover equilibrium") and offboard.endswith("(DO_ORBIT, ORBIT)")
     loiter = refusal(ml.MAVLink_set_mode_message(1, 1, 5), dronekit)  # SET_MODE LOITER, as DroneKit sends it
     assert loiter.startswith("LOITER refused: no hover equilibrium") and loiter.endswith("(DO_ORBIT, CIRCLE)")
+    # a command that is no mode number names modes in the style the station has shown (MAVProxy: ArduPilot's)
+    hold = ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_DO_SET_STANDARD_MODE, 0,
+                                           ml.MAV_STANDARD_MODE_POSITION_HOLD, 0, 0, 0, 0, 0, 0)
+    assert refusal(hold, mavproxy).endswith("(DO_ORBIT, CIRCLE)") and "POS" in refusal(hold, mavproxy)[:8]
+    assert refusal(hold, mavsdk).endswith("(DO_ORBIT, ORBIT)")
     assert b.ap.commander.status.mode.label == "AUTO.LOITER"  # refused: nothing changed (on the ground, disarmed)
+    assert not b.ap.commander.ardupilot_names  # only while the station's message is handled
