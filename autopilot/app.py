@@ -79,6 +79,7 @@ class Autopilot:
                                    airframe.vehicle.gear_height_m, self._notify, airframe.capabilities)
         self.commander.health = self.health  # its verdict (uncontrollable, reason) drives the failsafes
         self.commander.estimator = self.estimator  # arming checks, GPS and position-loss failsafes
+        self.commander.ardupilot_names = self._asker_speaks_ardupilot  # how its refusals name the modes
         self.last_truth: Any = None  # the simulator's TRI_LOCAL_TRUTH, relayed to ground stations
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
@@ -152,6 +153,12 @@ class Autopilot:
         self.commander.estimator = self.estimator
         self.state = self.estimator.estimate(self.t)
 
+    def _asker_speaks_ardupilot(self) -> bool:
+        """The ground station whose message is being handled speaks ArduPilot's modes (as learnt so far, the
+        message in hand included: a mode command teaches its style before it is carried out)."""
+        msg = self.current_message
+        return msg is not None and self.mode_styles.style(msg) == ARDUPILOT
+
     def _notify(self, severity: int, text: str) -> None:
         self.gcs.statustext(severity, text)
 
@@ -216,16 +223,13 @@ class Autopilot:
             if handler is None:
                 continue
             self.current_message = msg  # who is asking: a command handler may need the sender
-            # a refusal names modes in the words of the station's autopilot (RTL, a mission, a reposition
-            # refused by the vehicle that cannot hover); a mode command that teaches the style says it itself
-            self.commander.ardupilot_names = self.mode_styles.style(msg) == ARDUPILOT
             try:
                 handler(self, msg)
             except Exception as e:  # the loop never dies of input
                 self.counters["handler_errors"] += 1
                 self.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"{msg.get_type()} dropped: {type(e).__name__}")
             finally:
-                self.commander.ardupilot_names = False  # failsafes and the vehicle's own changes: PX4's names
+                self.current_message = None  # failsafes and the vehicle's own changes answer no one
         for reply in self.gcs_outbox:
             self.gcs.send(reply)
         self.gcs_outbox.clear()

@@ -71,7 +71,9 @@ class Commander:
         self.mode_entries: dict[FlightMode, ModeEntry] = {}
         self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
         self.guided_climb = False  # a take-off flown in GUIDED, which stays GUIDED (ArduPilot's habit)
-        self.ardupilot_names = False  # the station being answered speaks ArduPilot's modes (set by the autopilot)
+        # does the station being answered speak ArduPilot's modes (its refusals then name them as ArduCopter
+        # does)? Asked when a refusal is worded; the Autopilot binds it to the ground-station message in hand
+        self.ardupilot_names: Callable[[], bool] = lambda: False
         # GUIDED goto speeds (path, climb, descent; None: the navigator's defaults), by DO_CHANGE_SPEED
         self.guided_speeds: tuple[float | None, float | None, float | None] = (None, None, None)
         # the actuator-health monitor's verdict (None: no monitor); the Autopilot binds its HealthMonitor
@@ -101,11 +103,10 @@ class Commander:
     def offboard_stream_alive(self, t: float) -> bool:
         return t - self.last_setpoint_t <= self.offboard_timeout
 
-    def refusal(self, mode: FlightMode, ardupilot: bool = False) -> str:
-        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide. ardupilot
-        (or ``ardupilot_names``, the asking station's style while its message is handled): the modes named as
-        ArduCopter names them (GUIDED, CIRCLE), for a station that speaks ArduPilot's."""
-        ardupilot = ardupilot or self.ardupilot_names
+    def refusal(self, mode: FlightMode) -> str:
+        """Why this airframe cannot fly the mode ("" if it can): the airframe's capabilities decide. The modes are
+        named as the asking station's autopilot names them (``ardupilot_names``: GUIDED, CIRCLE; else PX4's)."""
+        ardupilot = self.ardupilot_names()
         name = mode_name(mode, ardupilot)
         if mode not in IMPLEMENTED:
             return f"mode {name} is not implemented"
@@ -171,15 +172,13 @@ class Commander:
         """A ground station's HEARTBEAT (MAV_TYPE_GCS) arrived: the link-loss failsafe's input."""
         self.failsafes.gcs_heartbeat(t)
 
-    def set_mode(self, mode: FlightMode, t: float, guided: bool = False,
-                 ardupilot: bool = False) -> tuple[int, str]:
+    def set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
         """guided: OFFBOARD as ArduPilot's GUIDED, which MAVProxy's `mode GUIDED` means: no setpoint
         stream needed first, a position target holds until the next one (no stream-loss failsafe),
-        and being armed on the ground is no take-off (NAV_TAKEOFF is). ardupilot: the station speaks
-        ArduPilot's modes, so a refusal names them as ArduCopter does."""
+        and being armed on the ground is no take-off (NAV_TAKEOFF is)."""
         if mode not in IMPLEMENTED:
-            return UNSUPPORTED, f"mode {mode_name(mode, ardupilot or self.ardupilot_names)} is not implemented"
-        why = self.refusal(mode, ardupilot)
+            return UNSUPPORTED, self.refusal(mode)
+        why = self.refusal(mode)
         if why:
             return DENIED, why
         s = self.state

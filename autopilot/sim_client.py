@@ -157,16 +157,15 @@ class SimClient:
         return SimLinkLost(SILENT, f"no data for {ms:.0f} ms")
 
     def send(self, msg: Any) -> None:
-        try:
-            self.transport.send(self.packer.pack(msg))
-        except LinkLost as e:
-            raise SimLinkLost(e.cause, e.reason) from e
-        self.watchdog.answered(time.monotonic())
+        self._send_frame(self.packer.pack(msg))
 
     def send_fields(self, cls: Any, *args: Any) -> None:
         """send(cls(*args)) without making the message (FramePacker.pack_fields): the answer of every period."""
+        self._send_frame(self.packer.pack_fields(cls, *args))
+
+    def _send_frame(self, frame: bytes) -> None:
         try:
-            self.transport.send(self.packer.pack_fields(cls, *args))
+            self.transport.send(frame)
         except LinkLost as e:
             raise SimLinkLost(e.cause, e.reason) from e
         self.watchdog.answered(time.monotonic())

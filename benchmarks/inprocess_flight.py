@@ -29,10 +29,6 @@ class _Objects:
     costs: Any = None
 
     @staticmethod
-    def pack(msg: Any) -> Any:
-        return msg
-
-    @staticmethod
     def pack_fields(cls: Any, *args: Any) -> Any:
         return cls(*args)
 

@@ -24,11 +24,10 @@ class _Plan:
     """How to turn one message type's payload into the attributes of its message object: a function
     generated once from the type's wire layout (``{"time_usec": t[0], "controls": list(t[2:18]), ...}``)."""
 
-    __slots__ = ("cls", "unpack", "size", "fields", "lean_cls")
+    __slots__ = ("unpack", "size", "fields", "lean_cls")
     lean_cls: Any
 
     def __init__(self, cls: Any) -> None:
-        self.cls = cls
         self.unpack = cls.unpacker.unpack
         self.size = cls.unpacker.size
         items, at = {}, 0

@@ -169,18 +169,15 @@ class SimLoop:
         v.time_s = t * 1e-6  # sim time is the µs counter; no float drift over long runs
         r = v.snapshot()
         # (type, constructor arguments): packed as they are, no message object made (FramePacker.pack_fields)
-        out = [(messages.TRI_LOCAL_TRUTH, messages.local_truth_fields(t, r)),
-               (messages.TRI_ACTUATOR_STATE, messages.actuator_state_fields(t, r))]
+        out = [messages.local_truth_fields(t, r), messages.actuator_state_fields(t, r)]
         imu, fix = v.sensors.sample(t, r.q, r.gyro_frd, r.specific_force_frd, r.p_ned, r.v_ned)
         if (t // self.period_us) % messages.SLOW_DIVIDER == 0:
             rtf = self._real_time_factor()
-            out.append((messages.HIL_STATE_QUATERNION, messages.state_quaternion_fields(t, r, v.sensors,
-                                                                                        v.wind.wind_ned)))
-            out.append((messages.TRI_SIM_STATUS, messages.sim_status_fields(t, v.faults_active, r.disturbance_active,
-                                                                            r.disturbance, rtf)))
+            out.append(messages.state_quaternion_fields(t, r, v.sensors, v.wind.wind_ned))
+            out.append(messages.sim_status_fields(t, v.faults_active, r.disturbance_active, r.disturbance, rtf))
         if fix is not None:  # at the model's GPS rate (with simulation.sensors), else every SLOW_DIVIDER-th
-            out.append((messages.HIL_GPS, messages.hil_gps_fields(t, fix)))
-        out.append((messages.HIL_SENSOR, messages.hil_sensor_fields(t, imu)))
+            out.append(messages.hil_gps_fields(t, fix))
+        out.append(messages.hil_sensor_fields(t, imu))
         self.costs.lap("sensors")
         pack = self.link.pack_fields
         frames = [pack(cls, *args) for cls, args in out]

@@ -15,9 +15,9 @@ All carry the same time_usec (sim time, µs, 0 at start). Units are MAVLink's: s
 builder. Per-arm arrays have three entries; arms beyond three are not reported, missing
 arms and joints are NaN.
 
-Each builder has a ``*_fields`` twin giving its message type's constructor arguments: the lockstep loop
-packs those (FramePacker.pack_fields) instead of making a message object every period only to pack it;
-the builders, for everyone else, make the message of the same arguments.
+Each builder has a ``*_fields`` twin giving its message type and the type's constructor arguments: the
+lockstep loop packs those (FramePacker.pack_fields) instead of making a message object every period only
+to pack it; the builders, for everyone else, make the message of the same arguments.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from simulator.environment import Accel6
 from simulator.sensors import GpsFix, ImuBaroMag, Sensors, ned_to_geodetic
 from simulator.vehicle import VehicleRecord
 
-Fields = tuple[Any, ...]  # a message type's constructor arguments, in its order
+Fields = tuple[Any, tuple[Any, ...]]  # a message type and its constructor's arguments, in their order
 
 SLOW_DIVIDER = 25  # 250 Hz / 25 = 10 Hz GPS and status
 HIL_SENSOR_FIELDS_UPDATED = 0x1FFF  # accel, gyro, mag (x,y,z each), abs/diff pressure, pressure alt, temp
@@ -75,22 +75,20 @@ def _i32(x: float) -> int:
     return _int(x, -(2**31), 2**31 - 1)
 
 
-TRI_LOCAL_TRUTH = mavlink.MAVLink_tri_local_truth_message
-HIL_STATE_QUATERNION = mavlink.MAVLink_hil_state_quaternion_message
-TRI_ACTUATOR_STATE = mavlink.MAVLink_tri_actuator_state_message
-TRI_SIM_STATUS = mavlink.MAVLink_tri_sim_status_message
-HIL_GPS = mavlink.MAVLink_hil_gps_message
-HIL_SENSOR = mavlink.MAVLink_hil_sensor_message
+def _message(fields: Fields) -> Any:
+    cls, args = fields
+    return cls(*args)
 
 
 def local_truth_fields(t_us: int, r: VehicleRecord) -> Fields:
     """TRI_LOCAL_TRUTH: NED position (m) and velocity (m/s) from the origin, on_ground 0/1, the
     attitude quaternion (w, x, y, z), the body rates (rad/s, FRD)."""
-    return (t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q), *r.omega_frd)
+    return mavlink.MAVLink_tri_local_truth_message, (t_us, *r.p_ned, *r.v_ned, int(r.on_ground), list(r.q),
+                                                     *r.omega_frd)
 
 
 def local_truth(t_us: int, r: VehicleRecord) -> Any:
-    return TRI_LOCAL_TRUTH(*local_truth_fields(t_us, r))
+    return _message(local_truth_fields(t_us, r))
 
 
 def state_quaternion_fields(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Fields:
@@ -101,7 +99,7 @@ def state_quaternion_fields(t_us: int, r: VehicleRecord, sensors: Sensors, wind_
     vx, vy, vz = r.v_ned
     air = math.sqrt((vx - wind_ned[0]) ** 2 + (vy - wind_ned[1]) ** 2 + (vz - wind_ned[2]) ** 2) * 100.0
     ax, ay, az = r.specific_force_frd
-    return (
+    return mavlink.MAVLink_hil_state_quaternion_message, (
         t_us,
         list(r.q),
         *r.omega_frd,
@@ -120,7 +118,7 @@ def state_quaternion_fields(t_us: int, r: VehicleRecord, sensors: Sensors, wind_
 
 
 def state_quaternion(t_us: int, r: VehicleRecord, sensors: Sensors, wind_ned: tuple[float, ...]) -> Any:
-    return HIL_STATE_QUATERNION(*state_quaternion_fields(t_us, r, sensors, wind_ned))
+    return _message(state_quaternion_fields(t_us, r, sensors, wind_ned))
 
 
 def actuator_state_fields(t_us: int, r: VehicleRecord) -> Fields:
@@ -128,7 +126,7 @@ def actuator_state_fields(t_us: int, r: VehicleRecord) -> Fields:
     (n_prop k_f w^2, commanded from the commanded speed; NaN commands where the motor takes a
     torque), tilt_a/tilt_b = first/second joint of each arm in rad; motor_torque_cmd N m (NaN for
     speed-controlled motors)."""
-    return (
+    return mavlink.MAVLink_tri_actuator_state_message, (
         t_us,
         _arr3(r.rotor_speed_cmd),
         _arr3(r.rotor_speed),
@@ -143,7 +141,7 @@ def actuator_state_fields(t_us: int, r: VehicleRecord) -> Fields:
 
 
 def actuator_state(t_us: int, r: VehicleRecord) -> Any:
-    return TRI_ACTUATOR_STATE(*actuator_state_fields(t_us, r))
+    return _message(actuator_state_fields(t_us, r))
 
 
 def sim_status_fields(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: Accel6,
@@ -153,11 +151,12 @@ def sim_status_fields(t_us: int, faults: dict[str, bool], disturbance_active: bo
     for name, on in faults.items():
         if on:
             bits |= FAULT_BITS[name]
-    return (t_us, bits, int(disturbance_active), list(d), float(real_time_factor))
+    return mavlink.MAVLink_tri_sim_status_message, (t_us, bits, int(disturbance_active), list(d),
+                                                     float(real_time_factor))
 
 
 def sim_status(t_us: int, faults: dict[str, bool], disturbance_active: bool, d: Accel6, real_time_factor: float) -> Any:
-    return TRI_SIM_STATUS(*sim_status_fields(t_us, faults, disturbance_active, d, real_time_factor))
+    return _message(sim_status_fields(t_us, faults, disturbance_active, d, real_time_factor))
 
 
 def hil_gps_fields(t_us: int, fix: GpsFix) -> Fields:
@@ -166,7 +165,7 @@ def hil_gps_fields(t_us: int, fix: GpsFix) -> Fields:
     vn, ve, vd = fix.v_ned
     ground = math.hypot(vn, ve)
     cog = round(math.degrees(math.atan2(ve, vn)) * 100.0) % 36000 if ground > 0.1 else 65535  # NaN: not > 0.1
-    return (
+    return mavlink.MAVLink_hil_gps_message, (
         t_us,
         fix.fix_type,
         _i32(fix.lat_deg * 1e7),
@@ -186,13 +185,13 @@ def hil_gps_fields(t_us: int, fix: GpsFix) -> Fields:
 
 
 def hil_gps(t_us: int, fix: GpsFix) -> Any:
-    return HIL_GPS(*hil_gps_fields(t_us, fix))
+    return _message(hil_gps_fields(t_us, fix))
 
 
 def hil_sensor_fields(t_us: int, s: ImuBaroMag) -> Fields:
     """HIL_SENSOR: specific force m/s^2 and rates rad/s in body FRD, field gauss, pressure hPa,
     diff_pressure 0 (no airspeed sensor), pressure_alt m AMSL, temperature degC."""
-    return (
+    return mavlink.MAVLink_hil_sensor_message, (
         t_us,
         *s.accel_frd,
         *s.gyro_frd,
@@ -207,4 +206,4 @@ def hil_sensor_fields(t_us: int, s: ImuBaroMag) -> Fields:
 
 
 def hil_sensor(t_us: int, s: ImuBaroMag) -> Any:
-    return HIL_SENSOR(*hil_sensor_fields(t_us, s))
+    return _message(hil_sensor_fields(t_us, s))

@@ -183,9 +183,6 @@ class SimLink:
         if hasattr(self.transport, "spin_s"):
             self.transport.spin_s = spin_s
 
-    def pack(self, msg: Any) -> bytes:
-        return self._tx.pack(msg)
-
     def pack_fields(self, cls: Any, *args: Any) -> bytes:
         """pack(cls(*args)) without making the message (the lockstep batch, every period)."""
         return self._tx.pack_fields(cls, *args)

@@ -297,7 +297,8 @@ def test_a_refused_mode_is_named_as_the_stations_autopilot_names_it():
     # a command that is no mode number names modes in the style the station has shown (MAVProxy: ArduPilot's)
     hold = ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_DO_SET_STANDARD_MODE, 0,
                                            ml.MAV_STANDARD_MODE_POSITION_HOLD, 0, 0, 0, 0, 0, 0)
-    assert refusal(hold, mavproxy).endswith("(DO_ORBIT, CIRCLE)") and "POS" in refusal(hold, mavproxy)[:8]
+    text = refusal(hold, mavproxy)
+    assert text.endswith("(DO_ORBIT, CIRCLE)") and "POS" in text[:8]
     assert refusal(hold, mavsdk).endswith("(DO_ORBIT, ORBIT)")
     assert b.ap.commander.status.mode.label == "AUTO.LOITER"  # refused: nothing changed (on the ground, disarmed)
-    assert not b.ap.commander.ardupilot_names  # only while the station's message is handled
+    assert not b.ap.commander.ardupilot_names()  # only while the station's message is handled

@@ -424,7 +424,7 @@ class ReversibleMappingAllocator(HealthAware):
             achieved_c.append(f * math.cos(alpha) * cb_)
         self._last_tilts = tilts
         b9 = self._b_rows9
-        ach = (rows_times9(b9, achieved_c) if b9 is not None and len(achieved_c) == 9
+        ach = (rows_times9(b9, achieved_c) if b9 is not None
                else [sum(map(mul, row, achieved_c)) for row in self._b_rows])
         achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         a0, a1, a2, a3, a4, a5 = ach

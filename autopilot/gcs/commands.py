@@ -55,7 +55,7 @@ def do_set_mode(ap: Autopilot, p: Params) -> tuple[int, str]:
     if mode is None:
         return DENIED, f"mode refused: unknown mode {p[1]:.0f}/{p[2]:.0f}"
     guided = mode == FlightMode.OFFBOARD and (style == ARDUPILOT or int(p[1]) == ARDUPILOT_GUIDED and int(p[2]) == 0)
-    return ap.commander.set_mode(mode, ap.t, guided=guided, ardupilot=style == ARDUPILOT)
+    return ap.commander.set_mode(mode, ap.t, guided=guided)
 
 
 @command(ml.MAV_CMD_NAV_TAKEOFF)

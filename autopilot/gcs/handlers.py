@@ -77,14 +77,12 @@ def command_int(ap: Autopilot, msg: Any) -> None:
 def set_mode(ap: Autopilot, msg: Any) -> None:
     if msg.target_system not in (0, ap.sysid):
         return
-    ardupilot = int(msg.custom_mode) < 65536
-    ap.mode_styles.learn(msg, "ardupilot" if ardupilot else "px4")
+    ap.mode_styles.learn(msg, "ardupilot" if int(msg.custom_mode) < 65536 else "px4")
     mode = mode_from_set_mode_message(int(msg.custom_mode))
     if mode is None:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"mode refused: unknown custom mode {msg.custom_mode}")
         return
-    result, reason = ap.commander.set_mode(mode, ap.t, guided=int(msg.custom_mode) == ARDUPILOT_GUIDED,
-                                           ardupilot=ardupilot)
+    result, reason = ap.commander.set_mode(mode, ap.t, guided=int(msg.custom_mode) == ARDUPILOT_GUIDED)
     if result != 0:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
 
