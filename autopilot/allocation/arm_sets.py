@@ -19,11 +19,15 @@ closed form (which the solver turns into rank-one updates of precomputed Gram ma
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 HALF_BALL, SECTOR, INTERVAL = 0, 1, 2
 DIMENSION = {HALF_BALL: 3, SECTOR: 2, INTERVAL: 1}
 
+# Restrictions of an arm's set for the levels below one that could not be met (prioritized.py): the arm
+# held at a point, on the flat face of its half ball (v[2] = 0), or on a boundary ray of its sector (q).
+POINT, FACE, RAY = 0, 1, 2
+Restriction = tuple[int, Any]
 
 
 class ArmSet(NamedTuple):
