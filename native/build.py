@@ -59,6 +59,8 @@ MODULES = (
     "autopilot/guidance/circle_motion.py",
     "autopilot/allocation/common.py",
     "autopilot/allocation/arm_sets.py",
+    "autopilot/allocation/small_solve.py",
+    "autopilot/allocation/interior_point.py",
     "autopilot/allocation/prioritized.py",
     "autopilot/allocation/decoupled_prioritized.py",
     "autopilot/allocation/health_report.py",

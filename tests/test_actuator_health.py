@@ -361,14 +361,7 @@ def test_six_input_allocation_with_a_fault_matches_the_optimiser(fault):
         achieved = e @ np.array(rho)
         best = oracle(blocks, plan.sets, radii, np.array(u), scale)
         mine, opt = level_errors(u, achieved, scale), level_errors(u, best, scale)
-        if fault == "motor 3 dead":
-            # Known weak spot: the two arms left sit on corners of their sectors, where the dual Newton
-            # stalls on the thrust level. Roll and pitch are held as well as the optimiser holds them;
-            # the thrust (the vehicle falls either way: 0.3 against 1.2 m/s^2 of 12 up) within 1 m/s^2.
-            size = 1.0 + float(np.linalg.norm(np.asarray(u) * np.asarray(scale)))
-            assert mine[0] <= opt[0] + 0.03 * size and mine[1] <= opt[1] + 1.0, (mine, opt)
-        else:
-            assert_as_good_as(mine, opt, u, scale)
+        assert_as_good_as(mine, opt, u, scale)
 
 
 def test_torque_allocation_with_a_weak_motor_is_least_squares_in_rotor_accelerations():

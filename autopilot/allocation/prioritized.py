@@ -40,35 +40,49 @@ Two pieces, both used by the tilt allocators:
    previous tick's y, a level takes 1-2 steps. The kinks of the sets are the weak spot: where an arm
    sits on the flat face of its half ball or a corner of its sector (no thrust along its axis, a
    tilt at 90 deg) Newton is blind on one side and stiff on the other, so a stalled level restarts
-   from the level above's dual, then by continuation in eps (from 10^4 eps down). A level's result
-   is kept only if the levels above keep what they had; a level that cannot be met holds what it
-   left on the boundary of the sets for the levels below. At most ``budget`` Newton steps per solve.
-   Every iterate's v(y) lies in K, so any stop still respects every limit, and the wrench it
-   achieves is reported as it is. eps (the tie-break towards small thrust) is 1e-6 of the mean
-   diagonal of sum A_i A_i' in the normalised units (variables normalised by each arm's nominal
-   limit): its damping costs a level ~1e-4 of its request. Checked against SLSQP on the same sets and
-   priorities (tests/test_actuator_health.py): within 3 % of the request's size on every level, but
-   the 6-input vehicle with a motor dead, where thrust is up to 1 m/s^2 short of the optimum's.
+   from the level above's dual; where that stalls too (a gradient left above STALLED of the largest
+   row), paper 001's sectors fall back on the primal interior point (interior_point.py), paper 000's
+   half balls on continuation in eps (from 10^4 eps down). A level's result is kept only if the levels
+   above keep what they had. A level that cannot be met: on sectors and intervals it is held within
+   (1 + HOLD) of its squared miss (a constraint of the interior point, which then solves every level
+   below), and, where the rows below weighed in, solved once more without them, kept if it misses by
+   less (a yaw 150 rad/s^2 out of reach outweighs a thrust miss even at BELOW); on half balls it
+   restricts the arms it left on the boundary of their sets for the levels below. At most ``budget``
+   dual Newton steps per solve, and interior_point.MAX_NEWTON per primal level. Every iterate lies in
+   K, so any stop still respects every limit, and the wrench it achieves is reported as it is. eps
+   (the tie-break towards small thrust) is 1e-6 of the mean diagonal of sum A_i A_i' in the
+   normalised units (variables normalised by each arm's nominal limit): its damping costs a level
+   ~1e-4 of its request. Checked against SLSQP on the same sets and priorities
+   (tests/test_actuator_health.py, tests/test_allocation_optimum.py, benchmarks/bench_allocation.py).
+   The price of the interior point: an infeasible request to the 6-input vehicle costs ~2.1 ms cold and
+   ~1.0 ms on the next tick (compiled; the dual alone: 1.0 ms and 59 us), where the dual alone left 27
+   of 200 benchmark wrenches over 10 % (up to 3.4x) off the optimum's error (now 1, at 1.13x).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from autopilot.allocation.arm_sets import (
+    FACE,
+    HALF_BALL,
     J_EYE,
     J_FACE,
     J_FACE_TANGENT,
     J_RAY,
     J_TANGENT,
     J_ZERO,
+    POINT,
+    RAY,
     ArmSet,
+    Restriction,
     project_with_jacobian,
 )
+from autopilot.allocation.interior_point import Held, solve_level
+from autopilot.allocation.small_solve import solve_spd
 
 DEFAULT_LEVELS = (3, 3, 1, 0, 0, 2)  # x y z l m n
 
@@ -119,35 +133,9 @@ def lexicographic_inverse(a: np.ndarray, levels: Sequence[int], row_scale: Seque
     return c_inv_t @ t_z
 
 
-def _solve_spd(h: list[list[float]], g: list[float]) -> list[float]:
-    """Cholesky solve of a small symmetric positive definite system (plain floats)."""
-    n = len(g)
-    low = [[0.0] * n for _ in range(n)]
-    for i in range(n):
-        row_i = low[i]
-        for j in range(i + 1):
-            row_j = low[j]
-            s = h[i][j]
-            for k in range(j):
-                s -= row_i[k] * row_j[k]
-            if i == j:
-                row_i[i] = math.sqrt(s) if s > 1e-300 else 1e-150
-            else:
-                row_i[j] = s / row_j[j]
-    z = [0.0] * n
-    for i in range(n):
-        s = g[i]
-        row = low[i]
-        for k in range(i):
-            s -= row[k] * z[k]
-        z[i] = s / row[i]
-    x = [0.0] * n
-    for i in reversed(range(n)):
-        s = z[i]
-        for k in range(i + 1, n):
-            s -= low[k][i] * x[k]
-        x[i] = s / low[i][i]
-    return x
+def _miss(targets: Sequence[float], achieved: Sequence[float], rows: Sequence[int]) -> float:
+    """The squared miss of some rows."""
+    return sum((targets[a] - achieved[a]) ** 2 for a in rows)
 
 
 def _outer(w: Sequence[float]) -> list[float]:
@@ -155,15 +143,15 @@ def _outer(w: Sequence[float]) -> list[float]:
 
 
 BOUNDARY_FORMS = (J_TANGENT, J_FACE_TANGENT, J_ZERO)  # the arm sits on a boundary point of its set
-POINT, FACE, RAY = 0, 1, 2  # restrictions of an arm's set for the levels below one that could not be met
-Restriction = tuple[int, Any]
 PIN = 1e-6  # Lam^-1 of the levels above the one being solved: pinned at what they achieved
 BELOW = 1e-5  # weight of the levels below the one being solved (1e-3 let a hugely infeasible yaw, 79 rad/s^2
 # off on paper 001's vehicle with a motor dead, pull roll and pitch off their optimum)
+PRIMAL_BELOW = 1e-9  # the rows below, where a short level is solved again without them
+HOLD = 1e-4  # a short level is held within (1 + HOLD) of its squared miss below it (the primal's sets)
 MAX_BACKTRACKS = 4
 CONTINUATION = 4  # decades of eps a stalled solve restarts from
 TOLERANCE = 1e-4  # dual gradient (the wrench error it leaves, in m/s^2 or rad/s^2) per unit of request
-STALLED = 1e-2  # a stall closer than this is kept; farther, continuation
+STALLED = 1e-4  # a stall closer than this (per unit of the largest row) is kept; farther, the fallbacks
 SHORT = 10 * TOLERANCE  # a level missing its rows by more than this (per unit of request) is short
 WARM_TRIES = 6  # Newton steps from the previous tick's dual before starting from the level above's
 
@@ -193,6 +181,7 @@ class PrioritizedLeastSquares:
         self.gram_face = [[float(x) for x in (b[:, :2] @ b[:, :2].T).ravel()] if b.shape[1] == 3 else [0.0] * 36
                           for b in scaled]
         self._upper: dict[tuple[float, ...], list[float]] = {}
+        self.primal_sets = all(arm.kind != HALF_BALL for arm in self.sets)  # interior_point.py solves them
         trace = sum(float(np.trace(b @ b.T)) for b in scaled)
         self.eps = 1e-6 * trace / 6.0 if trace > 0.0 else 1.0
 
@@ -300,7 +289,7 @@ class PrioritizedLeastSquares:
                 break  # crawling along a kink a hair away from the optimum: stop here
             it += 1
             hess = self._hessian(jacs, inv_lam, eps)
-            step = _solve_spd([[hess[6 * a + b] for b in active] for a in active], g)
+            step = solve_spd([hess[6 * a + b] for a in active for b in active], g)
             slope = sum(x * s for x, s in zip(g, step, strict=True))
             if not slope > 0.0:
                 break
@@ -320,7 +309,7 @@ class PrioritizedLeastSquares:
                 # still no ascent: step with the upper curvature Lam^-1 + sum A_i A_i' / eps (every
                 # projection has |J| <= 1), whose quadratic model lies below D: it always ascends
                 upper = self._upper_hessian(inv_lam, eps)
-                step = _solve_spd([[upper[6 * a + b] for b in active] for a in active], g)
+                step = solve_spd([upper[6 * a + b] for a in active for b in active], g)
                 yt = y[:]
                 for a, s in zip(active, step, strict=True):
                     yt[a] += s
@@ -334,19 +323,27 @@ class PrioritizedLeastSquares:
 
     def _solve_level(self, un: list[float], rn: list[float], inv_lam: list[float], y_warm: list[float] | None,
                      y_cold: list[float], frozen: Sequence[Restriction | None], budget: int
-                     ) -> tuple[list[float], list[list[float]], list[tuple[int, float, tuple[float, ...]]], int]:
+                     ) -> tuple[list[float], list[list[float]], list[tuple[int, float, tuple[float, ...]]], int, int]:
         """One level's dual: Newton from the warm start (the previous tick's), then from the cold one
-        (the level above's dual), then continuation in eps; at most ``budget`` Newton steps in all."""
+        (the level above's dual); where both stall, the primal interior point (interior_point.py) from
+        where Newton stopped, or (half-ball arms) continuation in eps. At most ``budget`` dual Newton
+        steps; returns them and the primal's steps (at most interior_point.MAX_NEWTON) separately."""
         everything = list(range(6))
         total = 0
+        vs: list[list[float]] = []
         for y0, tries in ((y_warm, WARM_TRIES), (y_cold, self.max_iterations)):
             if y0 is None:
                 continue
             y, vs, jacs, it, ok = self._newton(un, rn, inv_lam, everything, y0, frozen, self.eps,
                                                min(tries, budget - total))
             total += it
-            if ok or total >= budget:
-                return y, vs, jacs, total
+            if ok:
+                return y, vs, jacs, total, 0
+        primal = solve_level(self.cols, self.sets, rn, frozen, un, inv_lam, self.eps, vs)
+        if primal is not None:
+            return primal.y, primal.vs, primal.forms, total, primal.steps
+        if total >= budget:
+            return y, vs, jacs, total, 0
         y0 = y_cold
         # Continuation. The kinks of the sets stall Newton where the interior is stiff (curvature
         # 1 / eps) and a face flat (an arm at zero thrust along its axis, at a bound): from a smooth
@@ -362,7 +359,7 @@ class PrioritizedLeastSquares:
                 break
             yc = [x * 0.1 for x in yc]
             scale *= 0.1
-        return yc, vs, jacs, total
+        return yc, vs, jacs, total, 0
 
     # --- contract -----------------------------------------------------------------------------
 
@@ -384,38 +381,70 @@ class PrioritizedLeastSquares:
         targets = list(un)
         duals: list[list[float]] = []
         frozen: list[Restriction | None] = [None] * len(self.sets)
+        held: list[Held] = []  # short levels above (sets the interior point handles): rows, bound on the miss^2
+        inner: list[list[float]] | None = None  # the last held solve's start: strictly within all but the newest
         vs: list[list[float]] = [[0.0] * arm.k for arm in self.sets]
         total = 0
+        primal_steps = 0
         tol = SHORT * (1.0 + max(abs(x) for x in un))
         last = self.level_order[-1]
         y_prev: list[float] | None = None
         for n, lev in enumerate(self.level_order):
+            rows = tuple(a for a in range(6) if self.levels[a] == lev)
             inv_lam = [PIN if self.levels[a] < lev else 1.0 if self.levels[a] == lev else 1.0 / BELOW
                        for a in range(6)]
-            y_warm = list(warm[n]) if warm is not None and len(warm) > n and all(
-                math.isfinite(x) for x in warm[n]) else None
-            y_cold = list(y_prev) if y_prev is not None else [0.0] * 6
-            y, vs_new, jacs, it = self._solve_level(targets, rn, inv_lam, y_warm, y_cold, frozen,
-                                                    self.budget - total)
+            if held:  # below a short level: the primal, that level's rows held within their bound, not pinned
+                for held_rows, _ in held:
+                    for a in held_rows:
+                        inv_lam[a] = 1.0 / PRIMAL_BELOW
+                solved = solve_level(self.cols, self.sets, rn, frozen, targets, inv_lam, self.eps, vs, held, inner)
+                if solved is None:
+                    break  # no start strictly within the bounds (cannot happen from the level above's point)
+                vs_new, y, jacs, it_primal, inner = solved
+                it = 0
+            else:
+                y_warm = list(warm[n]) if warm is not None and len(warm) > n and all(
+                    math.isfinite(x) for x in warm[n]) else None
+                y_cold = list(y_prev) if y_prev is not None else [0.0] * 6
+                y, vs_new, jacs, it, it_primal = self._solve_level(targets, rn, inv_lam, y_warm, y_cold, frozen,
+                                                                   self.budget - total)
             total += it
+            primal_steps += it_primal
             av = self.wrench_of(vs_new)
-            if n > 0 and any(abs(targets[a] - av[a]) > tol for a in range(6) if self.levels[a] < lev):
+            if lev != last and _miss(targets, av, rows) > tol * tol:
+                # short with the rows below weighed in: a hugely infeasible row below (yaw at 150 rad/s^2)
+                # can outweigh a level's own miss even at BELOW. Solved again without them (the primal:
+                # the dual's kinks are what BELOW is for), kept if it misses the level by less.
+                lean = [1.0 / PRIMAL_BELOW if x > 1.0 else x for x in inv_lam]
+                again = solve_level(self.cols, self.sets, rn, frozen, targets, lean, self.eps, vs_new, held,
+                                    inner if held else None)
+                if again is not None:
+                    primal_steps += again.steps
+                    av_again = self.wrench_of(again.vs)
+                    if _miss(targets, av_again, rows) < _miss(targets, av, rows) - tol * tol:
+                        vs_new, y, jacs, av = again.vs, again.y, again.forms, av_again
+            held_rows_all = {a for held_rows, _ in held for a in held_rows}
+            if n > 0 and (any(abs(targets[a] - av[a]) > tol for a in range(6)
+                              if self.levels[a] < lev and a not in held_rows_all)
+                          or any(_miss(targets, av, hr) > bound + tol * tol for hr, bound in held)):
                 # the levels above lost what they had (a solve stalled on a kink): keep their solution
                 duals.append(y_prev if y_prev is not None else y)
                 break
             vs = vs_new
             duals.append(y)
             y_prev = y
-            short = False
-            for a in range(6):
-                if self.levels[a] == lev:
-                    short = short or abs(targets[a] - av[a]) > tol
+            miss = _miss(targets, av, rows)
+            short = miss > tol * tol
+            if short and self.primal_sets:
+                held.append((rows, miss * (1.0 + HOLD) + 1e-12 * (1.0 + sum(x * x for x in un))))
+            else:
+                for a in rows:
                     targets[a] = av[a]
             if lev == last or total >= self.budget:
                 break
             if not short and all(abs(targets[a] - av[a]) <= tol for a in range(6) if self.levels[a] > lev):
                 break  # the levels below are met as well
-            if short:
+            if short and not self.primal_sets:
                 for i, (form, _, q) in enumerate(jacs):
                     if frozen[i] is not None and frozen[i][0] == POINT:  # type: ignore[index]
                         continue
@@ -426,4 +455,4 @@ class PrioritizedLeastSquares:
                     elif form == J_RAY and frozen[i] is None:
                         frozen[i] = (RAY, q)
         phys = [[x * s for x in v] for v, s in zip(vs, self.var_scale, strict=True)]
-        return phys, duals, total
+        return phys, duals, total + primal_steps
