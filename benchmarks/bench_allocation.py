@@ -26,6 +26,11 @@ the inertia about the axis), ``||S (achieved - requested)||``.
   lexicographic, level by level, each level's squared error minimised with the levels above held at
   their optimum), not as one weighted sum: our error is compared with the optimum of the problem
   the allocator is asked to solve. Feasible ones need no priorities: one SLSQP on the whole error.
+  Each SLSQP of the chain is local, and a level is cut by the bounds of the ones above: from its own
+  start the chain can end a level short of that level's optimum (paper 001's sectors, 22 of the 200
+  infeasible wrenches). So the chain runs once more from our allocation's setting, and the
+  lexicographically better of the two is the optimum compared with (``best_of_two_starts``); the
+  optimiser's time is its chain from its own start.
 * tilt_tri_1dof (tilt_inverse_map, 6 inputs): linear in rho = w^2 (sin alpha, cos alpha) per arm,
   each in its sector (w^2 <= w_max^2, alpha within the servo's travel); the same two optimisers.
   The servo rate limit (alpha moves at most rate * dt per tick from the previous tick's angle) ties
@@ -63,7 +68,7 @@ from autopilot.allocation.prioritized import DEFAULT_LEVELS, acceleration_scale,
 from autopilot.allocation.single_tilt import effectiveness_matrix as one_joint_matrix
 from autopilot.allocation.single_tilt import rho_of
 from autopilot.registry import ALLOCATORS
-from autopilot.types import VehicleState, Wrench
+from autopilot.types import ActuatorSetpoint, VehicleState, Wrench
 
 SEED = 20240
 N_FEASIBLE = 200
@@ -174,7 +179,8 @@ class ArmsProblem:
                        options=SLSQP_OPTIONS)
         return self.project(res.x)
 
-    def prioritized(self, u: Vector, levels: Sequence[int], rows: Sequence[int] = range(6)) -> np.ndarray:
+    def prioritized(self, u: Vector, levels: Sequence[int], rows: Sequence[int] = range(6),
+                    start: np.ndarray | None = None) -> np.ndarray:
         """The lexicographic least squares: level by level (0 first), the level's squared error minimised
         over the sets with every level above held at its optimum (met: its rows as equalities; short: its
         squared error at most its optimum x (1 + SLACK)). A run SLSQP ends in failure restarts once from
@@ -182,7 +188,7 @@ class ArmsProblem:
         un = self.scale * np.asarray(u, dtype=float)
         an = self.an
         cons = list(self.constraints)
-        x = self.x0
+        x = self.x0 if start is None else self.project(start)
         size = 1.0 + float(np.linalg.norm(un))
         for lev in sorted({levels[r] for r in rows}):
             sel = [r for r in rows if levels[r] == lev]
@@ -251,6 +257,15 @@ class Case:
     def optimum(self, u: tuple[float, ...], prioritized: bool) -> tuple[tuple[float, ...], int]:
         raise NotImplementedError
 
+    def best_of_two_starts(self, u: tuple[float, ...], best: tuple[float, ...]) -> tuple[float, ...]:
+        """The optimiser's prioritized chain once more, started from our allocation's setting, and the
+        lexicographically better of its answer and ``best`` (its chain from its own start): each SLSQP
+        is local on a level whose set is cut by the levels above, and on paper 001's sectors the chain
+        from the centre can end a level short of its optimum (6 of the 200 infeasible wrenches, where
+        ours was up to 2.9x its error and SLSQP from ours ends where ours does). Untimed: the speed
+        ratio is of the chain from its own start. Where one start is the optimum, this is ``best``."""
+        return best
+
     def error(self, u: Vector, achieved: Vector) -> float:
         return math.sqrt(sum(((achieved[a] - u[a]) * self.scale[a]) ** 2 for a in self.rows))
 
@@ -299,6 +314,18 @@ class _TiltCase(Case):
         x, ns = _timed(lambda: p.prioritized(u, self.levels) if prioritized else p.least_squares(u))
         return tuple(float(v) for v in p.wrench(x)), ns  # type: ignore[arg-type]
 
+    def best_of_two_starts(self, u: tuple[float, ...], best: tuple[float, ...]) -> tuple[float, ...]:
+        self.alloc.reset()
+        x = self.variables(self.alloc.allocate(Wrench(*u)).setpoint)
+        other = tuple(float(v) for v in self.problem.wrench(self.problem.prioritized(u, self.levels, start=x)))
+        size = 1.0 + math.sqrt(sum((u[a] * self.scale[a]) ** 2 for a in self.rows))
+        better = lexicographically_worse(self.level_errors(u, best), self.level_errors(u, other), size, 0.0)
+        return other if better else best
+
+    def variables(self, setpoint: ActuatorSetpoint) -> np.ndarray:
+        """The optimiser's variables (normalised) of an actuator setting."""
+        raise NotImplementedError
+
     def _tilt(self, rng: random.Random) -> float:
         return rng.uniform(self.servo.min_rad, self.servo.max_rad)  # type: ignore[union-attr]
 
@@ -311,6 +338,9 @@ class TwoJointCase(_TiltCase):
         self.f_max = airframe.max_pair_thrust_N
         self.b = two_joint_matrix(airframe)
         self.problem = ArmsProblem(self.b, self.f_max, ["half_ball"] * self.n, [self.f_max] * self.n, self.scale)
+
+    def variables(self, setpoint: ActuatorSetpoint) -> np.ndarray:
+        return np.array(theta_map(setpoint.thrust, setpoint.tilts)) / self.f_max
 
     def _wrench_of(self, thrust: list[float], rng: random.Random) -> tuple[float, ...]:
         tilts = tuple((self._tilt(rng), self._tilt(rng)) for _ in thrust)
@@ -332,11 +362,20 @@ class OneJointCase(_TiltCase):
         servo = dataclasses.replace(airframe.servo, rate_limit_rad_s=math.inf)
         super().__init__(dataclasses.replace(airframe, servo=servo))
         self.w_max = airframe.motor.max_speed_rad_s
+        self.k_f = airframe.motor.thrust_coefficient
+        self.n_props = [len(rotor.propellers) for rotor in airframe.rotors]
         self.e = one_joint_matrix(airframe)
         n = self.n
         order = [k for i in range(n) for k in (i, n + i)]  # (rho_t, rho_v) of each arm in turn
         self.problem = ArmsProblem(self.e[:, order], self.w_max ** 2, ["sector"] * n, [self.w_max ** 2] * n,
                                    self.scale, (servo.min_rad, servo.max_rad))
+
+    def variables(self, setpoint: ActuatorSetpoint) -> np.ndarray:
+        per_w2 = [n * self.k_f for n in self.n_props]  # thrust per w^2 of each arm (healthy: no efficiency)
+        out = []
+        for f, (alpha,), k in zip(setpoint.thrust, setpoint.tilts, per_w2, strict=True):
+            out += [f / k * math.sin(alpha), f / k * math.cos(alpha)]
+        return np.array(out) / self.w_max ** 2
 
     def _wrench_of(self, w2: list[float], rng: random.Random) -> tuple[float, ...]:
         rho = rho_of(tuple(math.sqrt(x) for x in w2), tuple(self._tilt(rng) for _ in w2))
@@ -475,6 +514,8 @@ def measure_case(case: Case, n_feasible: int = N_FEASIBLE, n_infeasible: int = N
         if e_best <= INFEASIBLE_MISS:
             continue  # the optimiser meets it: not an infeasible request
         ach, ns = case.ours(u)
+        best = case.best_of_two_starts(u, best)
+        e_best = case.error(u, best)
         t_ours.append(ns / 1e3)
         t_opt.append(ns_opt / 1e3)
         t_warm.append(case.ours_warm(u) / 1e3)

@@ -47,14 +47,15 @@ Pair = tuple[tuple[float, ...], tuple[float, ...]]
 
 
 def infeasible_wrenches(case: Case, seed: int, n: int = N_WRENCHES) -> list[Pair]:
-    """(request, the optimum's achieved wrench) for n requests the optimum misses by > INFEASIBLE_MISS."""
+    """(request, the optimum's achieved wrench) for n requests the optimum misses by > INFEASIBLE_MISS
+    (the optimum: the better of the optimiser's chains from its own start and from our setting)."""
     rng = random.Random(seed)
     out = []
     while len(out) < n:
         u = case.beyond(rng)
         best, _ = case.optimum(u, prioritized=True)
         if case.error(u, best) > INFEASIBLE_MISS:
-            out.append((u, best))
+            out.append((u, case.best_of_two_starts(u, best)))
     return out
 
 
@@ -86,12 +87,11 @@ def test_infeasible_wrenches_within_the_margin_of_the_optimum(name):
         assert_near_optimum(case, u, ours, best)
 
 
-@pytest.mark.xfail(strict=True, reason="known weak spot of paper 001's 6-input allocator (prioritized.py's dual "
-                   "Newton stalls with its arms on the corners of their sectors): about 1 in 7 of the benchmark's "
-                   "infeasible wrenches, up to 3.4x the optimum's error (benchmarks/bench_allocation.py)")
-def test_six_input_known_weak_spot():
-    """One of them, pinned: roll, pitch, thrust and yaw met, the horizontal force 3.4x the optimum's miss
-    (and 0.5 m/s^2 of thrust given up that the optimum keeps). Fixed, this test xpasses (and fails)."""
+def test_six_input_arms_on_the_corners_of_their_sectors():
+    """A request that leaves paper 001's arms on the arcs and corners of their sectors, where the dual
+    Newton stalls (it gave the horizontal force up at 3.4x the optimum's miss, and 0.5 m/s^2 of thrust
+    the optimum keeps): the level falls back on the primal interior point, and the levels below a short
+    one are solved with it held within its bound (prioritized.py)."""
     case = make_case("tilt_tri_1dof")
     u = (-8.8397, 11.149, -15.0749, 0.327645, -2.18744, 2.70987)
     best, _ = case.optimum(u, prioritized=True)
