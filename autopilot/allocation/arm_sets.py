@@ -19,14 +19,18 @@ closed form (which the solver turns into rank-one updates of precomputed Gram ma
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
-HALF_BALL, SECTOR, INTERVAL = 0, 1, 2
+HALF_BALL: Final = 0  # Final: inlined where compiled (a plain module global is a dict lookup)
+SECTOR: Final = 1
+INTERVAL: Final = 2
 DIMENSION = {HALF_BALL: 3, SECTOR: 2, INTERVAL: 1}
 
 # Restrictions of an arm's set for the levels below one that could not be met (prioritized.py): the arm
 # held at a point, on the flat face of its half ball (v[2] = 0), or on a boundary ray of its sector (q).
-POINT, FACE, RAY = 0, 1, 2
+POINT: Final = 0
+FACE: Final = 1
+RAY: Final = 2
 Restriction = tuple[int, Any]
 
 
@@ -37,13 +41,19 @@ class ArmSet(NamedTuple):
 
     @property
     def k(self) -> int:
-        return DIMENSION[self.kind]
+        kind = self.kind  # (not DIMENSION[kind]: a dict lookup on every use in the solvers' loops)
+        return 3 if kind == HALF_BALL else 2 if kind == SECTOR else 1
 
 
 # Jacobian forms of the projection (what the Newton step needs of it), with s a scalar and q a unit
 # vector in the arm's variables: J = 0; I; s (I - q q^T); F (the face of a half ball: drops v[2]);
 # s (F - q q^T); q q^T (a ray).
-J_ZERO, J_EYE, J_TANGENT, J_FACE, J_FACE_TANGENT, J_RAY = range(6)
+J_ZERO: Final = 0
+J_EYE: Final = 1
+J_TANGENT: Final = 2
+J_FACE: Final = 3
+J_FACE_TANGENT: Final = 4
+J_RAY: Final = 5
 _NONE: tuple[float, ...] = ()
 
 

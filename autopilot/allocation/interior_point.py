@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 from autopilot.allocation.arm_sets import (
     HALF_BALL,
@@ -55,15 +55,22 @@ from autopilot.allocation.arm_sets import (
 )
 from autopilot.allocation.small_solve import solve_spd
 
-GAP = 1e-8  # the duality gap sum l_j c_j at the end, relative to F
-RESIDUAL = 1e-5  # the dual residual at the end, relative to the gradient of F
-SIGMA = 0.1  # centring: each step aims at the central path at SIGMA x the mean gap (0.5 after a short step)
-MAX_NEWTON = 60  # Newton steps per level
-TO_BOUNDARY = 0.99  # of the longest step that stays strictly inside
-PULL = 0.1  # the start: the given point moved this fraction of the way to the centre of its set
-ON_FACE = 1e-5  # a slack below this of its range: the minimiser is on that face
-PLANE, LINE, FIXED = 0, 1, 2  # an arm's parametrisation: v = z (2); v = s d (1); v fixed
-DISK, HALF_PLANE, LOW, HIGH, HELD = 0, 1, 2, 3, 4  # constraint kinds (see _Level)
+GAP: Final = 1e-8  # the duality gap sum l_j c_j at the end, relative to F
+RESIDUAL: Final = 1e-5  # the dual residual at the end, relative to the gradient of F
+SIGMA: Final = 0.1  # centring: each step aims at the central path at SIGMA x the mean gap (0.5 after a short step)
+MAX_NEWTON: Final = 60  # Newton steps per level
+TO_BOUNDARY: Final = 0.99  # of the longest step that stays strictly inside
+PULL: Final = 0.1  # the start: the given point moved this fraction of the way to the centre of its set
+ON_FACE: Final = 1e-5  # a slack below this of its range: the minimiser is on that face
+# Final: constants the compiled module inlines (a plain module global is a dict lookup at each use)
+PLANE: Final = 0  # an arm's parametrisation: v = z (2 parameters)
+LINE: Final = 1  # v = s d (1)
+FIXED: Final = 2  # v fixed (none)
+DISK: Final = 0  # constraint kinds (see _Level)
+HALF_PLANE: Final = 1
+LOW: Final = 2
+HIGH: Final = 3
+HELD: Final = 4
 Jac = tuple[int, float, tuple[float, ...]]
 Held = tuple[tuple[int, ...], float]  # a level below which this one is solved: its rows, the bound on their sum res^2
 

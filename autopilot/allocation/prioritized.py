@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 
@@ -143,17 +144,17 @@ def _outer(w: Sequence[float]) -> list[float]:
 
 
 BOUNDARY_FORMS = (J_TANGENT, J_FACE_TANGENT, J_ZERO)  # the arm sits on a boundary point of its set
-PIN = 1e-6  # Lam^-1 of the levels above the one being solved: pinned at what they achieved
-BELOW = 1e-5  # weight of the levels below the one being solved (1e-3 let a hugely infeasible yaw, 79 rad/s^2
+PIN: Final = 1e-6  # Lam^-1 of the levels above the one being solved: pinned at what they achieved
+BELOW: Final = 1e-5  # weight of the levels below the one being solved (1e-3 let a hugely infeasible yaw, 79 rad/s^2
 # off on paper 001's vehicle with a motor dead, pull roll and pitch off their optimum)
-PRIMAL_BELOW = 1e-9  # the rows below, where a short level is solved again without them
-HOLD = 1e-4  # a short level is held within (1 + HOLD) of its squared miss below it (the primal's sets)
-MAX_BACKTRACKS = 4
-CONTINUATION = 4  # decades of eps a stalled solve restarts from
-TOLERANCE = 1e-4  # dual gradient (the wrench error it leaves, in m/s^2 or rad/s^2) per unit of request
-STALLED = 1e-4  # a stall closer than this (per unit of the largest row) is kept; farther, the fallbacks
-SHORT = 10 * TOLERANCE  # a level missing its rows by more than this (per unit of request) is short
-WARM_TRIES = 6  # Newton steps from the previous tick's dual before starting from the level above's
+PRIMAL_BELOW: Final = 1e-9  # the rows below, where a short level is solved again without them
+HOLD: Final = 1e-4  # a short level is held within (1 + HOLD) of its squared miss below it (the primal's sets)
+MAX_BACKTRACKS: Final = 4
+CONTINUATION: Final = 4  # decades of eps a stalled solve restarts from
+TOLERANCE: Final = 1e-4  # dual gradient (the wrench error it leaves, in m/s^2 or rad/s^2) per unit of request
+STALLED: Final = 1e-4  # a stall closer than this (per unit of the largest row) is kept; farther, the fallbacks
+SHORT: Final = 10 * TOLERANCE  # a level missing its rows by more than this (per unit of request) is short
+WARM_TRIES: Final = 6  # Newton steps from the previous tick's dual before starting from the level above's
 
 
 class PrioritizedLeastSquares:
