@@ -157,6 +157,21 @@ class _Arm:
         return J_EYE, 1.0, ()
 
 
+def _gram(dirs: list[float], n: int, weight: list[float]) -> list[float]:
+    """sum_a weight_a dirs_j[a] dirs_k[a] for j, k < n (row-major n x n)."""
+    out = [0.0] * (n * n)
+    for j in range(n):
+        oj = 6 * j
+        for k in range(j + 1):
+            ok = 6 * k
+            s = 0.0
+            for a in range(6):
+                s += weight[a] * dirs[oj + a] * dirs[ok + a]
+            out[j * n + k] = s
+            out[k * n + j] = s
+    return out
+
+
 class _Level:
     """The level problem in the arms' parameters z, flat: the wrench of each parameter (dirs[6 j + a]),
     the request less the fixed parts (base), F's Hessian (n x n, row-major), and the constraints c_j:
@@ -182,10 +197,15 @@ class _Level:
         self.cb: list[float] = []
         self.fixed_reg = 0.0
         n = 0
+        dirs = self.dirs
         for arm, arm_cols in zip(arms, cols, strict=True):
             self.offsets.append(n)
             for tan in arm.tangents():
-                self.dirs.extend(sum(tk * c[a] for tk, c in zip(tan, arm_cols, strict=True)) for a in range(6))
+                for a in range(6):
+                    s = 0.0
+                    for tk, c in zip(tan, arm_cols, strict=True):
+                        s += tk * c[a]
+                    dirs.append(s)
             for c, x in zip(arm_cols, arm.fixed, strict=False):  # (fixed is empty but for a FIXED arm)
                 self.fixed_reg += x * x
                 for a in range(6):
@@ -200,13 +220,16 @@ class _Level:
                 self._add(HIGH, n, arm.r, 0.0)
             n += arm.k
         self.n = n
-        dirs, lam = self.dirs, self.lam
-        self.hess_f = [sum(lam[a] * dirs[6 * j + a] * dirs[6 * k + a] for a in range(6)) + (eps if j == k else 0.0)
-                       for j in range(n) for k in range(n)]
+        lam = self.lam
+        self.hess_f = _gram(dirs, n, lam)
+        for j in range(n):
+            self.hess_f[j * n + j] += eps
         self.held_rows = [list(rows) for rows, _ in held]
         self.held_bound = [float(b) for _, b in held]
-        self.held_curv = [[2.0 * sum(dirs[6 * j + a] * dirs[6 * k + a] for a in rows)
-                           for j in range(n) for k in range(n)] for rows, _ in held]
+        self.held_curv = []
+        for rows, _ in held:
+            weight = [2.0 if a in rows else 0.0 for a in range(6)]
+            self.held_curv.append(_gram(dirs, n, weight))
         for h in range(len(held)):
             self._add(HELD, h, 0.0, 0.0)
         self.m = len(self.kind)

@@ -139,8 +139,22 @@ def _miss(targets: Sequence[float], achieved: Sequence[float], rows: Sequence[in
     return sum((targets[a] - achieved[a]) ** 2 for a in rows)
 
 
-def _outer(w: Sequence[float]) -> list[float]:
-    return [w[a] * w[b] for a in range(6) for b in range(6)]
+def _dual_value(y: list[float], un: list[float], inv_lam: list[float], active: list[int], h: float) -> float:
+    """D(y) = y' u - 1/2 y' Lam^-1 y - sum_i h_i over the active rows."""
+    s = 0.0
+    for a in active:
+        ya = y[a]
+        s += ya * (un[a] - 0.5 * inv_lam[a] * ya)
+    return s - h
+
+
+def _outer(w: list[float]) -> list[float]:
+    out = [0.0] * 36
+    for a in range(6):
+        wa = w[a]
+        for b in range(6):
+            out[6 * a + b] = wa * w[b]
+    return out
 
 
 BOUNDARY_FORMS = (J_TANGENT, J_FACE_TANGENT, J_ZERO)  # the arm sits on a boundary point of its set
@@ -214,8 +228,9 @@ class PrioritizedLeastSquares:
                 else:
                     t = min(max(t, 0.0), r)
                     v, form, k, q = [t * ux, t * uy], J_ZERO, 0.0, ()
-            for a, b in zip(sv, v, strict=True):
-                h += a * b - 0.5 * eps * b * b
+            for j in range(len(v)):
+                b = v[j]
+                h += sv[j] * b - 0.5 * eps * b * b
             vs.append(v)
             jacs.append((form, k, q))
         return vs, jacs, h
@@ -223,9 +238,12 @@ class PrioritizedLeastSquares:
     def wrench_of(self, vs: Sequence[Sequence[float]]) -> list[float]:
         """A v in the normalised units."""
         out = [0.0] * 6
-        for cols, v in zip(self.cols, vs, strict=True):
-            for c, x in zip(cols, v, strict=True):
+        for i in range(len(vs)):  # (index loops: the compiled module keeps the floats unboxed)
+            cols, v = self.cols[i], vs[i]
+            for j in range(len(v)):
+                x = v[j]
                 if x != 0.0:
+                    c = cols[j]
                     for a in range(6):
                         out[a] += c[a] * x
         return out
@@ -243,7 +261,12 @@ class PrioritizedLeastSquares:
                 for a in range(36):
                     hess[a] += base[a]
                 continue
-            w = [sum(qj * c[a] for qj, c in zip(q, cols, strict=False)) for a in range(6)]
+            w = [0.0] * 6
+            for a in range(6):
+                s = 0.0
+                for j in range(len(q)):
+                    s += q[j] * cols[j][a]
+                w[a] = s
             ww = _outer(w)
             if form == J_RAY:
                 for a in range(36):
@@ -273,7 +296,7 @@ class PrioritizedLeastSquares:
         """Maximise the dual over the active rows (the others' y stay 0); converged or not."""
         y = [y[a] if a in active else 0.0 for a in range(6)]
         vs, jacs, h = self._primal(y, rn, frozen, eps)
-        d_val = sum(y[a] * (un[a] - 0.5 * inv_lam[a] * y[a]) for a in active) - h
+        d_val = _dual_value(y, un, inv_lam, active, h)
         size = 1.0 + max(abs(un[a]) for a in active)
         tol = TOLERANCE * size
         it = 0
@@ -282,7 +305,10 @@ class PrioritizedLeastSquares:
         while it < max_it:
             av = self.wrench_of(vs)
             g = [un[a] - av[a] - inv_lam[a] * y[a] for a in active]
-            g_last, g_max = g_max, max(abs(x) for x in g)
+            g_last = g_max
+            g_max = 0.0
+            for x in g:
+                g_max = max(g_max, abs(x))
             if g_max <= tol:
                 converged = True
                 break
@@ -291,7 +317,9 @@ class PrioritizedLeastSquares:
             it += 1
             hess = self._hessian(jacs, inv_lam, eps)
             step = solve_spd([hess[6 * a + b] for a in active for b in active], g)
-            slope = sum(x * s for x, s in zip(g, step, strict=True))
+            slope = 0.0
+            for j in range(len(g)):
+                slope += g[j] * step[j]
             if not slope > 0.0:
                 break
             accepted = False
@@ -301,7 +329,7 @@ class PrioritizedLeastSquares:
                 for a, s in zip(active, step, strict=True):
                     yt[a] += t * s
                 vs_t, jacs_t, h_t = self._primal(yt, rn, frozen, eps)
-                d_t = sum(yt[a] * (un[a] - 0.5 * inv_lam[a] * yt[a]) for a in active) - h_t
+                d_t = _dual_value(yt, un, inv_lam, active, h_t)
                 if d_t >= d_val + 1e-4 * t * slope:
                     accepted = True
                     break
@@ -315,20 +343,23 @@ class PrioritizedLeastSquares:
                 for a, s in zip(active, step, strict=True):
                     yt[a] += s
                 vs_t, jacs_t, h_t = self._primal(yt, rn, frozen, eps)
-                d_t = sum(yt[a] * (un[a] - 0.5 * inv_lam[a] * yt[a]) for a in active) - h_t
+                d_t = _dual_value(yt, un, inv_lam, active, h_t)
             if not d_t > d_val:  # no ascent left at this precision
                 break
             y, vs, jacs, d_val = yt, vs_t, jacs_t, d_t
         # stalled close enough (a kink a hair away from the optimum): as good as converged
         return y, vs, jacs, it, converged or g_max <= STALLED * size
 
-    def _solve_level(self, un: list[float], rn: list[float], inv_lam: list[float], y_warm: list[float] | None,
-                     y_cold: list[float], frozen: Sequence[Restriction | None], budget: int
-                     ) -> tuple[list[float], list[list[float]], list[tuple[int, float, tuple[float, ...]]], int, int]:
+    def _solve_level(self, un: list[float], rn: list[float], inv_lam: list[float], lean: list[float],
+                     y_warm: list[float] | None, y_cold: list[float], frozen: Sequence[Restriction | None],
+                     budget: int) -> tuple[list[float], list[list[float]], list[tuple[int, float, tuple[float, ...]]],
+                                           int, int, bool]:
         """One level's dual: Newton from the warm start (the previous tick's), then from the cold one
         (the level above's dual); where both stall, the primal interior point (interior_point.py) from
-        where Newton stopped, or (half-ball arms) continuation in eps. At most ``budget`` dual Newton
-        steps; returns them and the primal's steps (at most interior_point.MAX_NEWTON) separately."""
+        where Newton stopped, on the lean weights (the rows below left out: what a short level needs,
+        and the next level is solved anyway), or (half-ball arms) continuation in eps. At most ``budget``
+        dual Newton steps; returns them, the primal's steps (at most interior_point.MAX_NEWTON), and
+        whether the answer is the lean problem's."""
         everything = list(range(6))
         total = 0
         vs: list[list[float]] = []
@@ -339,12 +370,12 @@ class PrioritizedLeastSquares:
                                                min(tries, budget - total))
             total += it
             if ok:
-                return y, vs, jacs, total, 0
-        primal = solve_level(self.cols, self.sets, rn, frozen, un, inv_lam, self.eps, vs)
+                return y, vs, jacs, total, 0, False
+        primal = solve_level(self.cols, self.sets, rn, frozen, un, lean, self.eps, vs)
         if primal is not None:
-            return primal.y, primal.vs, primal.forms, total, primal.steps
+            return primal.y, primal.vs, primal.forms, total, primal.steps, True
         if total >= budget:
-            return y, vs, jacs, total, 0
+            return y, vs, jacs, total, 0, False
         y0 = y_cold
         # Continuation. The kinks of the sets stall Newton where the interior is stiff (curvature
         # 1 / eps) and a face flat (an arm at zero thrust along its axis, at a bound): from a smooth
@@ -360,7 +391,7 @@ class PrioritizedLeastSquares:
                 break
             yc = [x * 0.1 for x in yc]
             scale *= 0.1
-        return yc, vs, jacs, total, 0
+        return yc, vs, jacs, total, 0, False
 
     # --- contract -----------------------------------------------------------------------------
 
@@ -394,31 +425,31 @@ class PrioritizedLeastSquares:
             rows = tuple(a for a in range(6) if self.levels[a] == lev)
             inv_lam = [PIN if self.levels[a] < lev else 1.0 if self.levels[a] == lev else 1.0 / BELOW
                        for a in range(6)]
+            lean = [1.0 / PRIMAL_BELOW if x > 1.0 else x for x in inv_lam]  # the rows below left out
             if held:  # below a short level: the primal, that level's rows held within their bound, not pinned
                 for held_rows, _ in held:
                     for a in held_rows:
-                        inv_lam[a] = 1.0 / PRIMAL_BELOW
-                solved = solve_level(self.cols, self.sets, rn, frozen, targets, inv_lam, self.eps, vs, held, inner)
+                        lean[a] = 1.0 / PRIMAL_BELOW
+                solved = solve_level(self.cols, self.sets, rn, frozen, targets, lean, self.eps, vs, held, inner)
                 if solved is None:
                     break  # no start strictly within the bounds (cannot happen from the level above's point)
                 vs_new, y, jacs, it_primal, inner = solved
                 it = 0
+                is_lean = True
             else:
                 y_warm = list(warm[n]) if warm is not None and len(warm) > n and all(
                     math.isfinite(x) for x in warm[n]) else None
                 y_cold = list(y_prev) if y_prev is not None else [0.0] * 6
-                y, vs_new, jacs, it, it_primal = self._solve_level(targets, rn, inv_lam, y_warm, y_cold, frozen,
-                                                                   self.budget - total)
+                y, vs_new, jacs, it, it_primal, is_lean = self._solve_level(
+                    targets, rn, inv_lam, lean, y_warm, y_cold, frozen, self.budget - total)
             total += it
             primal_steps += it_primal
             av = self.wrench_of(vs_new)
-            if lev != last and _miss(targets, av, rows) > tol * tol:
+            if not is_lean and self.primal_sets and lev != last and _miss(targets, av, rows) > tol * tol:
                 # short with the rows below weighed in: a hugely infeasible row below (yaw at 150 rad/s^2)
                 # can outweigh a level's own miss even at BELOW. Solved again without them (the primal:
                 # the dual's kinks are what BELOW is for), kept if it misses the level by less.
-                lean = [1.0 / PRIMAL_BELOW if x > 1.0 else x for x in inv_lam]
-                again = solve_level(self.cols, self.sets, rn, frozen, targets, lean, self.eps, vs_new, held,
-                                    inner if held else None)
+                again = solve_level(self.cols, self.sets, rn, frozen, targets, lean, self.eps, vs_new)
                 if again is not None:
                     primal_steps += again.steps
                     av_again = self.wrench_of(again.vs)
