@@ -27,8 +27,8 @@ the inertia about the axis), ``||S (achieved - requested)||``.
   their optimum), not as one weighted sum: our error is compared with the optimum of the problem
   the allocator is asked to solve. Feasible ones need no priorities: one SLSQP on the whole error.
   Each SLSQP of the chain is local, and a level is cut by the bounds of the ones above: from its own
-  start the chain can end a level short of that level's optimum (paper 001's sectors, 22 of the 200
-  infeasible wrenches). So the chain runs once more from our allocation's setting, and the
+  start the chain can end a level short of that level's optimum (paper 001's sectors, 22-29 of the
+  200 infeasible wrenches, printed). So the chain runs once more from our allocation's setting, and the
   lexicographically better of the two is the optimum compared with (``best_of_two_starts``); the
   optimiser's time is its chain from its own start.
 * tilt_tri_1dof (tilt_inverse_map, 6 inputs): linear in rho = w^2 (sin alpha, cos alpha) per arm,
@@ -506,6 +506,7 @@ def measure_case(case: Case, n_feasible: int = N_FEASIBLE, n_infeasible: int = N
     worse = 0
     rotor_ratios: list[float] = []
     tries = 0
+    restarted = 0  # the optimiser's chain from our setting better than from its own start
     while len(ratios) < n_infeasible and tries < 20 * n_infeasible:
         tries += 1
         u = case.beyond(rng)
@@ -514,7 +515,9 @@ def measure_case(case: Case, n_feasible: int = N_FEASIBLE, n_infeasible: int = N
         if e_best <= INFEASIBLE_MISS:
             continue  # the optimiser meets it: not an infeasible request
         ach, ns = case.ours(u)
+        own = best
         best = case.best_of_two_starts(u, best)
+        restarted += best != own
         e_best = case.error(u, best)
         t_ours.append(ns / 1e3)
         t_opt.append(ns_opt / 1e3)
@@ -528,7 +531,8 @@ def measure_case(case: Case, n_feasible: int = N_FEASIBLE, n_infeasible: int = N
     out.update(infeasible_n=len(ratios), infeasible_ours_us=_median(t_ours), infeasible_warm_us=_median(t_warm),
                infeasible_opt_us=_median(t_opt), infeasible_speed_ratio=_median(t_opt) / _median(t_ours),
                error_ratio_median=_median(ratios), error_ratio_p90=_p90(ratios),
-               error_ratio_max=max(ratios) if ratios else math.nan, lexicographically_worse=worse)
+               error_ratio_max=max(ratios) if ratios else math.nan, lexicographically_worse=worse,
+               optimum_from_ours=restarted)
     if rotor_ratios:
         out.update(rotor_error_ratio_median=_median(rotor_ratios), rotor_error_ratio_p90=_p90(rotor_ratios),
                    rotor_error_ratio_max=max(rotor_ratios))
@@ -571,7 +575,8 @@ def main() -> None:
               f"{r['infeasible_speed_ratio']:.0f}x faster   [target: >= 100x]")
         print(f"      wrench error ours / optimiser: median {r['error_ratio_median']:.3f}, p90 "
               f"{r['error_ratio_p90']:.3f}, max {r['error_ratio_max']:.3f}   [target: <= 1.10]; "
-              f"lexicographically worse (10 %): {r['lexicographically_worse']:.0f}")
+              f"lexicographically worse (10 %): {r['lexicographically_worse']:.0f}; the optimiser's chain "
+              f"better from our setting than from its own start: {r['optimum_from_ours']:.0f}")
         if "rotor_error_ratio_median" in r:
             print(f"      in the rotors' accelerations (the allocator's own least squares): median "
                   f"{r['rotor_error_ratio_median']:.3f}, p90 {r['rotor_error_ratio_p90']:.3f}, max "

@@ -154,3 +154,25 @@ def test_free_arm_outputs_equal_the_general_loop(values, efficiency):
         rf, rg = fast.allocate(w), general.allocate(w)
         assert rf == rg
         assert fast.axes_given_up == general.axes_given_up and fast._last_tilts == general._last_tilts
+
+
+def test_half_ball_levels_keep_the_duals_path():
+    """Paper 000's half balls have no primal fallback: a stall within 1e-2 of the largest row is kept, as
+    before the sectors' interior point came (at 1e-4 the continuation spent the whole budget here, and
+    yaw and the horizontal force were left at 14.8 and 18.9 instead of 1e-4 and 6.4)."""
+    from autopilot.health.types import ActuatorHealth
+    af = load_airframe("tilt_tri_2dof")
+    alloc = ReversibleMappingAllocator(af, af.autopilot.allocator)
+    nan = math.nan
+    alloc.set_health(ActuatorHealth(1, (1.0, 1.0, 1.0), ((nan, 0.3), (nan, nan), (nan, nan))))  # arm 1's beta stuck
+    solver = alloc._plan.solver
+    radii = [alloc._radius[a.rotor] for a in alloc._plan.arms]
+    u = (-23.24152826428175, -14.210906880021808, -15.093907734449191, -1.315070536042384, 6.104262812719059,
+         4.933237051333496)
+    vs, _, steps = solver.solve(u, radii, None)
+    av = solver.wrench_of([[x / k for x in v] for v, k in zip(vs, solver.var_scale, strict=True)])
+    un = [x * k for x, k in zip(u, solver.row_scale, strict=True)]
+    errors = [math.sqrt(sum((un[a] - av[a]) ** 2 for a in range(6) if solver.levels[a] == lev))
+              for lev in solver.level_order]
+    assert steps < solver.budget
+    assert errors[2] < 1e-3 and errors[3] < 7.0, errors

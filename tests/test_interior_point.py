@@ -209,3 +209,37 @@ def test_small_solve_matches_numpy():
         g = rng.normal(size=n)
         x = solve_spd([float(v) for v in h.ravel()], [float(v) for v in g])
         assert np.allclose(x, np.linalg.solve(h, g), rtol=1e-9, atol=1e-12)
+
+
+def test_a_barrier_that_swamps_the_step_stops_within_the_limits():
+    """A start a hair (1e-8) within a held bound, and a request 7e5 out of reach: the first barrier term
+    swamps the Newton system (its step is not finite). The solve stops where it was, inside every limit,
+    and says it did not converge (it had answered NaN)."""
+    cols = [[[1.674247170108185, -1.4028910215167434, -0.6728170433887583, -0.08508143543031037,
+              1.766137823785712, 0.4300703686391537]],
+            [[0.6175623587359345, 1.8689667601117288, -0.4333590933411834, 1.6623986270422775,
+              -1.2198421882954578, 0.1208809968524464]],
+            [[-0.6769415609867299, -0.9106785508848674, -1.192703044834238, -0.8276615472217133,
+              -1.0303014675745144, -0.7037384249735554]]]
+    start = [[0.4284622198035274], [0.4999653075788446], [0.7388611371910532]]
+    un = [620.7011749633856, 0.27885615386137574, -7854.605057285098, 76.59980914311252, -0.9448962005029854,
+          -676348.6469433194]
+    held = [((1, 4), 0.4916285530229636)]
+    sets = [ArmSet(INTERVAL)] * 3
+    out = solve_level(cols, sets, [1.0] * 3, [None] * 3, un, [1e9, 1e9, 1e9, 1e9, 1.0, 1e-6], EPS, start, held)
+    assert out is not None and not out.converged
+    assert all(math.isfinite(x) for v in out.vs for x in v)
+    assert feasible(sets, [1.0] * 3, [None] * 3, out.vs, held, un, cols)
+
+
+def test_arms_without_interior_are_points_or_rays():
+    """An arm whose limit is zero is its one point; a sector of no width is a ray: the level is solved
+    (not declined for want of a start strictly inside)."""
+    cols = [[[1.0, 0, 0, 0, 0, 0], [0, 1.0, 0, 0, 0, 0]], [[0, 0, 1.0, 0, 0, 0], [0, 0, 0, 1.0, 0, 0]]]
+    sets = [ArmSet(SECTOR, -0.5, 0.5), ArmSet(SECTOR, 0.3, 0.3)]
+    un = [0.2, 0.9, 2.0, 2.0, 0.0, 0.0]
+    out = solve_level(cols, sets, [0.0, 1.0], [None, None], un, [1.0] * 6, EPS, [[0.0, 0.0], [0.1, 0.3]])
+    assert out is not None and out.converged
+    assert out.vs[0] == [0.0, 0.0]
+    ray = (math.sin(0.3), math.cos(0.3))  # the best point of the ray towards (2, 2): its full length
+    assert abs(out.vs[1][0] - ray[0]) < 1e-4 and abs(out.vs[1][1] - ray[1]) < 1e-4

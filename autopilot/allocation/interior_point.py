@@ -77,9 +77,10 @@ Held = tuple[tuple[int, ...], float]  # a level below which this one is solved: 
 
 class LevelSolution(NamedTuple):
     vs: list[list[float]]  # each arm's setting
-    y: list[float]  # the dual, Lam (u - A v)
+    y: list[float]  # Lam (u - A v): the level's dual without the held levels' multipliers (a warm start)
     forms: list[Jac]  # each arm's face, as prioritized.py's Jacobian form
     steps: int  # Newton steps
+    converged: bool  # False: stopped at max_newton or on rounding, at a point within every limit
     start: list[list[float]]  # the strictly inside point it started from (``toward`` of the next level)
 
 
@@ -98,11 +99,14 @@ class _Arm:
         self.m_lo = (math.cos(lo), -math.sin(lo))  # inward normals of the sector's boundary rays
         self.m_hi = (-math.cos(hi), math.sin(hi))
         self.two_planes = hi - lo < math.pi - 1e-12
-        if fix is not None and fix[0] == POINT:
+        if r <= 0.0:  # no interior (a limit of zero): the arm is its one point
+            self.kind, self.fixed = FIXED, [0.0] * arm.k
+        elif fix is not None and fix[0] == POINT:
             self.kind, self.fixed = FIXED, [float(x) for x in fix[1]]
-        elif not self.sector or fix is not None:  # a thrust along a fixed direction
+        elif not self.sector or fix is not None or hi - lo <= 1e-9:  # a thrust along a fixed direction
             self.kind = LINE
-            self.d = (1.0,) if not self.sector else tuple(float(x) for x in fix[1])  # type: ignore[index]
+            self.d = ((1.0,) if not self.sector else tuple(float(x) for x in fix[1]) if fix is not None
+                      else (math.sin(lo), math.cos(lo)))  # (the last: a sector of no width, a ray)
             self.anchor = [min(max(sum(a * b for a, b in zip(start, self.d, strict=True)), 0.0), r)]
             self.centre = [0.5 * r] if toward is None else [sum(a * b for a, b in zip(toward, self.d, strict=True))]
         else:
@@ -290,7 +294,9 @@ class _Level:
                 if qa > 0.0:
                     qb = 2.0 * (z[i] * dx + z[i + 1] * dy)
                     qc = min(-c[j], 0.0)
-                    best = min(best, (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa))
+                    root = math.sqrt(qb * qb - 4.0 * qa * qc)  # the positive root, without cancellation
+                    best = min(best, (-qb + root) / (2.0 * qa) if qb < 0.0 else -2.0 * qc / (qb + root)
+                               if qb + root > 0.0 else 0.0)
                 continue
             if kind == HELD:  # |res - t q|^2 = bound, q the wrench of the step on the held rows
                 qq = rq = rr = 0.0
@@ -303,7 +309,9 @@ class _Level:
                     rr += res[a] * res[a]
                 if qq > 0.0:
                     rest = min(rr - self.held_bound[i], 0.0)
-                    best = min(best, (rq + math.sqrt(rq * rq - qq * rest)) / qq)
+                    root = math.sqrt(rq * rq - qq * rest)  # the positive root, without cancellation
+                    best = min(best, (rq + root) / qq if rq > 0.0 else -rest / (root - rq)
+                               if root - rq > 0.0 else 0.0)
                 continue
             if kind == HALF_PLANE:
                 rate = self.ca[j] * dz[i] + self.cb[j] * dz[i + 1]
@@ -317,8 +325,9 @@ class _Level:
 
 
 def _newton(prob: _Level, z: list[float], res: list[float], c: list[float], max_newton: int
-            ) -> tuple[list[float], list[float], int]:
-    """The primal-dual path following from a strictly feasible z: (z, its residual, Newton steps)."""
+            ) -> tuple[list[float], list[float], int, bool]:
+    """The primal-dual path following from a strictly feasible z: (z, its residual, Newton steps,
+    converged)."""
     n, m = prob.n, prob.m
     dirs, lam, eps = prob.dirs, prob.lam, prob.eps
     kinds, at, ca, cb = prob.kind, prob.at, prob.ca, prob.cb
@@ -330,6 +339,7 @@ def _newton(prob: _Level, z: list[float], res: list[float], c: list[float], max_
     held_grads = [[0.0] * n for _ in prob.held_rows]
     steps = 0
     alpha = 1.0
+    converged = False
     while steps < max_newton:
         steps += 1
         grad = [0.0] * n  # of F
@@ -392,8 +402,11 @@ def _newton(prob: _Level, z: list[float], res: list[float], c: list[float], max_
             big_res = max(big_res, abs(dual_res[p]))
             big_grad = max(big_grad, abs(grad[p]))
         if gap <= GAP * max(f, 1e-12) and big_res <= RESIDUAL * (1.0 + big_grad):
+            converged = True
             break
         dz = solve_spd(hess, rhs)
+        if not all(math.isfinite(x) for x in dz):
+            break  # a barrier term swamped the system (a slack at rounding level): stop where it was
         alpha = min(1.0, TO_BOUNDARY * prob.longest_step(z, res, c, dz))
         dlc = [0.0] * m
         for j in range(m):
@@ -414,13 +427,13 @@ def _newton(prob: _Level, z: list[float], res: list[float], c: list[float], max_
         z_new = [z[p] + alpha * dz[p] for p in range(n)]
         res_new = prob.residual(z_new)
         c_new = prob.slacks(z_new, res_new)
-        if min(c_new) <= 0.0:
+        if not min(c_new) > 0.0:
             break  # rounding at a boundary (the step keeps 1 % of the way to it): stop where it was
         z, res, c = z_new, res_new, c_new
         for j in range(m):
             lc[j] += alpha * dlc[j]
         f = prob.objective(z, res)
-    return z, res, steps
+    return z, res, steps, converged
 
 
 def solve_level(cols: Sequence[Sequence[Sequence[float]]], sets: Sequence[ArmSet], radii: Sequence[float],
@@ -441,6 +454,7 @@ def solve_level(cols: Sequence[Sequence[Sequence[float]]], sets: Sequence[ArmSet
     z0 = z
     res = list(prob.base)
     steps = 0
+    converged = True  # (nothing free to solve for)
     if prob.n:
         pull = PULL
         while True:  # strictly inside every set, and every held level strictly within its bound
@@ -454,11 +468,11 @@ def solve_level(cols: Sequence[Sequence[Sequence[float]]], sets: Sequence[ArmSet
             pull = pull * 0.1 if pull > 1e-9 else 0.0  # at last the start itself: an iterate of the level
             # above ends with its held levels a hair within their bounds, where any pull can cross one
         z0 = z
-        z, res, steps = _newton(prob, z, res, c, max_newton)
+        z, res, steps, converged = _newton(prob, z, res, c, max_newton)
     vs, forms, starts = [], [], []
     for arm, off in zip(arms, prob.offsets, strict=True):
         zz = z[off:off + arm.k]
         vs.append(arm.point(zz))
         forms.append(arm.face(zz))
         starts.append(arm.point(z0[off:off + arm.k]))
-    return LevelSolution(vs, [res[a] / inv_lam[a] for a in range(6)], forms, steps, starts)
+    return LevelSolution(vs, [res[a] / inv_lam[a] for a in range(6)], forms, steps, converged, starts)

@@ -40,22 +40,24 @@ Two pieces, both used by the tilt allocators:
    previous tick's y, a level takes 1-2 steps. The kinks of the sets are the weak spot: where an arm
    sits on the flat face of its half ball or a corner of its sector (no thrust along its axis, a
    tilt at 90 deg) Newton is blind on one side and stiff on the other, so a stalled level restarts
-   from the level above's dual; where that stalls too (a gradient left above STALLED of the largest
-   row), paper 001's sectors fall back on the primal interior point (interior_point.py), paper 000's
-   half balls on continuation in eps (from 10^4 eps down). A level's result is kept only if the levels
-   above keep what they had. A level that cannot be met: on sectors and intervals it is held within
-   (1 + HOLD) of its squared miss (a constraint of the interior point, which then solves every level
-   below), and, where the rows below weighed in, solved once more without them, kept if it misses by
-   less (a yaw 150 rad/s^2 out of reach outweighs a thrust miss even at BELOW); on half balls it
-   restricts the arms it left on the boundary of their sets for the levels below. At most ``budget``
+   from the level above's dual; where that stalls too (a gradient left above STALLED_PRIMAL of the largest
+   row), paper 001's sectors fall back on the primal interior point (interior_point.py) on the lean
+   problem (the rows below left out: the next level is solved anyway), paper 000's half balls on
+   continuation in eps (from 10^4 eps down). A level's result is kept only if the levels above keep
+   what they had. A level that cannot be met: on sectors and intervals it is held within (1 + HOLD)
+   of its squared miss (a constraint of the interior point, which then solves every level below, each
+   lean), and, where the dual met it with the rows below weighed in, solved once more without them,
+   kept if it misses by less (a yaw 150 rad/s^2 out of reach outweighs a thrust miss even at BELOW);
+   on half balls it restricts the arms it left on the boundary of their sets for the levels below.
+   At most ``budget``
    dual Newton steps per solve, and interior_point.MAX_NEWTON per primal level. Every iterate lies in
    K, so any stop still respects every limit, and the wrench it achieves is reported as it is. eps
    (the tie-break towards small thrust) is 1e-6 of the mean diagonal of sum A_i A_i' in the
    normalised units (variables normalised by each arm's nominal limit): its damping costs a level
    ~1e-4 of its request. Checked against SLSQP on the same sets and priorities
    (tests/test_actuator_health.py, tests/test_allocation_optimum.py, benchmarks/bench_allocation.py).
-   The price of the interior point: an infeasible request to the 6-input vehicle costs ~2.1 ms cold and
-   ~1.0 ms on the next tick (compiled; the dual alone: 1.0 ms and 59 us), where the dual alone left 27
+   The price of the interior point: an infeasible request to the 6-input vehicle costs ~1.3 ms cold and
+   ~0.7 ms on the next tick (compiled; the dual alone: 1.0 ms and 59 us), where the dual alone left 27
    of 200 benchmark wrenches over 10 % (up to 3.4x) off the optimum's error (now 1, at 1.13x).
 """
 
@@ -166,7 +168,9 @@ HOLD: Final = 1e-4  # a short level is held within (1 + HOLD) of its squared mis
 MAX_BACKTRACKS: Final = 4
 CONTINUATION: Final = 4  # decades of eps a stalled solve restarts from
 TOLERANCE: Final = 1e-4  # dual gradient (the wrench error it leaves, in m/s^2 or rad/s^2) per unit of request
-STALLED: Final = 1e-4  # a stall closer than this (per unit of the largest row) is kept; farther, the fallbacks
+STALLED: Final = 1e-2  # a stall closer than this (per unit of the largest row) is kept; farther, continuation
+STALLED_PRIMAL: Final = 1e-4  # the same where the sets have the primal fallback (a 0.5 m/s^2 thrust miss was
+# within 1e-2 of a 118 rad/s^2 moment row: kept as converged, a level short of the optimum)
 SHORT: Final = 10 * TOLERANCE  # a level missing its rows by more than this (per unit of request) is short
 WARM_TRIES: Final = 6  # Newton steps from the previous tick's dual before starting from the level above's
 
@@ -295,6 +299,7 @@ class PrioritizedLeastSquares:
                 ) -> tuple[list[float], list[list[float]], list[tuple[int, float, tuple[float, ...]]], int, bool]:
         """Maximise the dual over the active rows (the others' y stay 0); converged or not."""
         y = [y[a] if a in active else 0.0 for a in range(6)]
+        stalled = STALLED_PRIMAL if self.primal_sets else STALLED
         vs, jacs, h = self._primal(y, rn, frozen, eps)
         d_val = _dual_value(y, un, inv_lam, active, h)
         size = 1.0 + max(abs(un[a]) for a in active)
@@ -312,7 +317,7 @@ class PrioritizedLeastSquares:
             if g_max <= tol:
                 converged = True
                 break
-            if g_max <= STALLED * size and g_max > 0.5 * g_last:
+            if g_max <= stalled * size and g_max > 0.5 * g_last:
                 break  # crawling along a kink a hair away from the optimum: stop here
             it += 1
             hess = self._hessian(jacs, inv_lam, eps)
@@ -348,7 +353,7 @@ class PrioritizedLeastSquares:
                 break
             y, vs, jacs, d_val = yt, vs_t, jacs_t, d_t
         # stalled close enough (a kink a hair away from the optimum): as good as converged
-        return y, vs, jacs, it, converged or g_max <= STALLED * size
+        return y, vs, jacs, it, converged or g_max <= stalled * size
 
     def _solve_level(self, un: list[float], rn: list[float], inv_lam: list[float], lean: list[float],
                      y_warm: list[float] | None, y_cold: list[float], frozen: Sequence[Restriction | None],
@@ -371,6 +376,8 @@ class PrioritizedLeastSquares:
             total += it
             if ok:
                 return y, vs, jacs, total, 0, False
+            if total >= budget:
+                break  # (the warm run's answer stands: a cold run with no steps left would only undo it)
         primal = solve_level(self.cols, self.sets, rn, frozen, un, lean, self.eps, vs)
         if primal is not None:
             return primal.y, primal.vs, primal.forms, total, primal.steps, True
@@ -433,7 +440,7 @@ class PrioritizedLeastSquares:
                 solved = solve_level(self.cols, self.sets, rn, frozen, targets, lean, self.eps, vs, held, inner)
                 if solved is None:
                     break  # no start strictly within the bounds (cannot happen from the level above's point)
-                vs_new, y, jacs, it_primal, inner = solved
+                vs_new, y, jacs, it_primal, inner = solved.vs, solved.y, solved.forms, solved.steps, solved.start
                 it = 0
                 is_lean = True
             else:
@@ -466,7 +473,8 @@ class PrioritizedLeastSquares:
             duals.append(y)
             y_prev = y
             miss = _miss(targets, av, rows)
-            short = miss > tol * tol
+            # short: held by its squared miss on the primal's sets; on half balls, by any row (what freezes arms)
+            short = miss > tol * tol if self.primal_sets else any(abs(targets[a] - av[a]) > tol for a in rows)
             if short and self.primal_sets:
                 held.append((rows, miss * (1.0 + HOLD) + 1e-12 * (1.0 + sum(x * x for x in un))))
             else:
