@@ -26,7 +26,7 @@ from scipy.optimize import fsolve
 from airframes import load_airframe
 from autopilot.allocation.rotor_torque import RotorTorqueAllocator
 from autopilot.control.output_zeroing import DiscreteOutputZeroing, RevolutionPlan, SepticSegment
-from autopilot.control.skew_model import SkewRotorModel, circle_equilibrium
+from autopilot.control.skew_model import SkewRotorModel, circle_equilibrium, circle_residual, circle_start
 from autopilot.mathutil import quat_to_euler
 from autopilot.registry import ALLOCATORS, CONTROLLERS
 from autopilot.types import CircleGoal, TrajectorySetpoint, VehicleState, Wrench
@@ -121,18 +121,22 @@ class Plant:
         am = self.deriv([a - eps * b for a, b in zip(s, sd, strict=True)], u)[3:6]
         return [(p - m) / (2 * eps) for p, m in zip(ap, am, strict=True)]
 
+    def circle_residual(self, radius, z):
+        """This plant's own equations of the circle of ``radius`` at angle 0 with the front at the centre
+        (yaw = pi), at z = roll, pitch, w, u, rate: zero at its relative equilibrium."""
+        roll, pitch, w, u, rate = z[0], z[1], z[2:5], z[5:8], z[8]
+        q = quat_zyx(roll, pitch, math.pi)
+        r = rot_of(q)
+        omega = [r[0][2] * rate, r[1][2] * rate, r[2][2] * rate]  # R^T (0, 0, rate)
+        s = [radius, 0.0, -3.0, 0.0, radius * rate, 0.0, *q, *omega, *w]
+        d = self.deriv(s, u)
+        return [d[3] + radius * rate * rate, d[4], d[5], *(x * 1e3 for x in d[10:13]),
+                *(x * self.j_p for x in d[13:16])]
+
     def relative_equilibrium(self, radius):
-        """Circle of ``radius`` at angle 0 with the front at the centre (yaw = pi), from this plant's
-        own equations: roll, pitch, w, u, rate."""
+        """The circle's relative equilibrium by fsolve on ``circle_residual``."""
         def res(z):
-            roll, pitch, w, u, rate = z[0], z[1], z[2:5], z[5:8], z[8]
-            q = quat_zyx(roll, pitch, math.pi)
-            r = rot_of(q)
-            omega = [r[0][2] * rate, r[1][2] * rate, r[2][2] * rate]  # R^T (0, 0, rate)
-            s = [radius, 0.0, -3.0, 0.0, radius * rate, 0.0, *q, *omega, *w]
-            d = self.deriv(s, u)
-            return [d[3] + radius * rate * rate, d[4], d[5], *(x * 1e3 for x in d[10:13]),
-                    *(x * self.j_p for x in d[13:16])]
+            return self.circle_residual(radius, z)
         wh = math.sqrt(self.m * self.g / (math.sqrt(3.0) * self.k_p))
         z = fsolve(res, [0, 0, wh, wh, wh, self.d_p * wh, self.d_p * wh, self.d_p * wh, 0.5], xtol=1e-12)
         assert max(abs(x) for x in res(z)) < 1e-7
@@ -196,6 +200,31 @@ def test_inversion_gives_the_asked_jerk_and_the_seam_round_trips():
         if max(abs(x) for x in u) < U_MAX:
             assert np.allclose(res.setpoint.torque, u, atol=1e-12) and res.feasible
             assert res.saturated_mask == 0
+
+
+def test_circle_equilibrium_root_matches_scipy_fsolve():
+    """The hand-written Newton root (no scipy.optimize in the autopilot: its import stood the loop still
+    for ~0.5 s on the first entry into a circle) against MINPACK's hybrd on the same equations, from the
+    same start, for radii from the spin in place to a wide circle."""
+    for radius in (0.0, 0.3, 0.5, 1.0, 2.0, 3.0):
+        eq = circle_equilibrium(MODEL, radius)
+        z, _, ier, msg = fsolve(circle_residual(MODEL, radius), circle_start(MODEL), full_output=True, xtol=1e-12)
+        assert ier == 1, msg
+        ours = [eq.roll_rad, eq.pitch_rad, *eq.rotor_speed_rad_s, *eq.torque_nm, eq.rate_rad_s]
+        assert np.allclose(ours, z, rtol=1e-8, atol=1e-10), (radius, ours, z)
+    # beyond where fsolve finds it from the level spin (5 m and up: "not making good progress"), up to
+    # the largest orbit guidance accepts: the plant's own equilibrium (fsolve on the plant's equations,
+    # from our root) agrees, to the gap between the two models that grows with the tilt (measured: rotor
+    # speeds 2e-8 relative at 0.5 m, 1e-6 at 2 m, up to 7e-6 at 10 m; roll 3e-8 to 1e-5 rad)
+    for radius in (5.0, 10.0, 20.0):
+        eq = circle_equilibrium(MODEL, radius)
+        ours = [eq.roll_rad, eq.pitch_rad, *eq.rotor_speed_rad_s, *eq.torque_nm, eq.rate_rad_s]
+        z, _, ier, msg = fsolve(lambda x, r=radius: PLANT.circle_residual(r, x), ours, full_output=True, xtol=1e-12)
+        assert ier == 1 and max(abs(x) for x in PLANT.circle_residual(radius, z)) < 1e-7, msg
+        assert eq.rate_rad_s == pytest.approx(z[8], rel=1e-6)
+        assert eq.pitch_rad == pytest.approx(z[1], abs=2e-6)
+        assert np.allclose(eq.rotor_speed_rad_s, z[2:5], rtol=2e-5)
+        assert 0.0 < eq.rate_rad_s < circle_equilibrium(MODEL, 3.0).rate_rad_s  # wider circles turn slower
 
 
 def test_circle_equilibrium_matches_the_plant_and_the_model_page():

@@ -18,13 +18,18 @@ inverse used by the controller floors |w_i| at a positive speed (``w_floor``) so
 zero: near a stopped rotor the gain is bounded and wrong rather than infinite.
 
 Everything per step is plain floats; numpy is used at construction only (three 3x3 inverses).
-``circle_equilibrium`` is design-time (scipy): the relative equilibrium of circle motion, from which
-guidance takes the natural revolution rate of a circle of a given radius.
+``circle_equilibrium`` is design-time (numpy): the relative equilibrium of circle motion, from which
+guidance takes the natural revolution rate of a circle of a given radius. It is solved by Newton's
+method with a finite-difference Jacobian (``_newton_root``), not scipy.optimize.fsolve: importing
+scipy.optimize takes ~0.5 s, and guidance asks for a new radius's rate in flight (a DO_ORBIT): the
+loop stood still for 185-470 ms when the vehicle first entered its circle. tests/test_output_zeroing.py
+checks the root against the simulator's own equilibrium and against fsolve.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -211,21 +216,42 @@ class CircleEquilibrium(NamedTuple):
     torque_nm: Vec3
 
 
-def circle_equilibrium(model: SkewRotorModel, radius_m: float) -> CircleEquilibrium:
-    """Design time (scipy): the steady circle of radius ``radius_m`` with the front (x_F) at the
-    centre; radius 0 is the steady spin in place at the level attitude (the model page's Omega_0).
+ROOT_TOL = 1e-9  # the largest residual of a root (m/s^2, 1e3 rad/s^2, N m; rounding leaves ~4e-12)
+ROOT_STEPS = 30  # (4-6 from the level spin to any circle up to 20 m)
 
-    Unknowns roll, pitch, w (3), u (3) and the rate; equations: the centripetal acceleration,
-    omega' = 0 and w' = 0, with omega = R^T (0, 0, rate) and the vehicle at angle 0 of the circle
-    (yaw = pi, facing -x towards the centre)."""
-    from scipy.optimize import fsolve
 
-    w_h = model.hover_rotor_speed()
-    dir0 = sum(model.d_p * w_h * di[2] for di in model.d)  # reaction torque's z component at hover
-    spin = model.thrust_moment(model.thrusts((w_h, w_h, w_h)))[2] - dir0
-    # level spin about z_F: D_r omega_z balances the z moment, gyroscopic terms vanish by symmetry
-    rate0 = spin / model.d_r[2] if model.d_r[2] > 0 else 0.0
+def _newton_root(fun: Callable[[np.ndarray], np.ndarray], z0: np.ndarray) -> np.ndarray | None:
+    """A root of fun near z0: Newton's full steps with a central-difference Jacobian. Full steps: the
+    first ones raise |r| (852 m/s^2 after the first from the level spin towards a 3 m circle, 0.08 after
+    the third), so a descent test on |r| cut them to 1/32 and Newton crawled; from there they converge
+    quadratically. None where it does not reach ROOT_TOL in ROOT_STEPS, or the Jacobian is singular."""
+    z = np.array(z0, dtype=float)
+    r = fun(z)
+    for _ in range(ROOT_STEPS):
+        if not np.all(np.isfinite(r)):
+            return None
+        if float(np.abs(r).max()) <= ROOT_TOL:
+            return z
+        jac = np.empty((r.size, z.size))
+        for k in range(z.size):
+            h = 1e-6 * (1.0 + abs(z[k]))
+            up, down = z.copy(), z.copy()
+            up[k] += h
+            down[k] -= h
+            jac[:, k] = (fun(up) - fun(down)) / (2.0 * h)
+        try:
+            z = z + np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError:
+            return None
+        r = fun(z)
+    return z if np.all(np.isfinite(r)) and float(np.abs(r).max()) <= ROOT_TOL else None
 
+
+def circle_residual(model: SkewRotorModel, radius_m: float) -> Callable[[np.ndarray], np.ndarray]:
+    """The equations of the steady circle of radius ``radius_m`` with the front (x_F) at the centre,
+    as a function of z = roll, pitch, w (3), u (3), rate: the centripetal acceleration, omega' = 0 and
+    w' = 0, with omega = R^T (0, 0, rate) and the vehicle at angle 0 of the circle (yaw = pi, facing -x
+    towards the centre). Zero at the circle's relative equilibrium."""
     def residual(z: np.ndarray) -> np.ndarray:
         roll, pitch = float(z[0]), float(z[1])
         w = (float(z[2]), float(z[3]), float(z[4]))
@@ -241,11 +267,27 @@ def circle_equilibrium(model: SkewRotorModel, radius_m: float) -> CircleEquilibr
         return np.array([
             acc[0] / m + radius_m * rate * rate, acc[1] / m, acc[2] / m + model.g,
             *(x * 1e3 for x in wdot_body), *(x * model.j_p for x in wdot_rot)])
+    return residual
 
+
+def circle_start(model: SkewRotorModel) -> np.ndarray:
+    """Where the root is sought from: the level spin in place (hover speed, the torques that hold it)."""
+    w_h = model.hover_rotor_speed()
+    dir0 = sum(model.d_p * w_h * di[2] for di in model.d)  # reaction torque's z component at hover
+    spin = model.thrust_moment(model.thrusts((w_h, w_h, w_h)))[2] - dir0
+    # level spin about z_F: D_r omega_z balances the z moment, gyroscopic terms vanish by symmetry
+    rate0 = spin / model.d_r[2] if model.d_r[2] > 0 else 0.0
     u0 = model.d_p * w_h
-    z0 = np.array([0.0, 0.0, w_h, w_h, w_h, u0, u0, u0, rate0])
-    z, _info, ier, msg = fsolve(residual, z0, full_output=True, xtol=1e-12)
-    if ier != 1 or float(np.abs(residual(z)).max()) > 1e-6:
-        raise ValueError(f"no circle equilibrium found for radius {radius_m} m: {msg}")
+    return np.array([0.0, 0.0, w_h, w_h, w_h, u0, u0, u0, rate0])
+
+
+def circle_equilibrium(model: SkewRotorModel, radius_m: float) -> CircleEquilibrium:
+    """Design time (numpy, ~2 ms): the steady circle of radius ``radius_m`` (``circle_residual``'s root
+    from ``circle_start``); radius 0 is the steady spin in place at the level attitude (the model
+    page's Omega_0)."""
+    residual = circle_residual(model, radius_m)
+    z = _newton_root(residual, circle_start(model))
+    if z is None or float(np.abs(residual(z)).max()) > 1e-6:
+        raise ValueError(f"no circle equilibrium found for radius {radius_m} m")
     return CircleEquilibrium(float(radius_m), float(z[8]), float(z[0]), float(z[1]),
                              (float(z[2]), float(z[3]), float(z[4])), (float(z[5]), float(z[6]), float(z[7])))

@@ -204,7 +204,7 @@ def make_circle_motion(airframe: Airframe, commander: Commander, notify: Notify)
     registered with the commander: ORBIT, and AUTO.LAND / AUTO.RTL, which become circles too."""
     if not airframe.capabilities.circle_motion:
         return None
-    from autopilot.control.skew_model import SkewRotorModel, circle_equilibrium  # design time (scipy)
+    from autopilot.control.skew_model import SkewRotorModel, circle_equilibrium  # design time (numpy)
 
     model = SkewRotorModel(airframe)
     guidance = airframe.autopilot.guidance
@@ -215,6 +215,7 @@ def make_circle_motion(airframe: Airframe, commander: Commander, notify: Notify)
     service = CircleMotion(commander, rate_of, float(guidance.get("orbit_radius_m", DEFAULT_RADIUS_M)),
                            float(guidance.get("rtl_min_altitude_m", DEFAULT_RTL_ALTITUDE_M)),
                            -airframe.vehicle.gear_height_m, notify)
+    service.rate_of(service.default_radius)  # solved now, at start-up, not on the first entry into the circle
     commander.mode_entries[FlightMode.ORBIT] = service.enter_orbit
     commander.mode_entries[FlightMode.AUTO_LAND] = service.enter_land
     commander.mode_entries[FlightMode.AUTO_RTL] = service.enter_rtl
