@@ -411,10 +411,13 @@ class PrioritizedLeastSquares:
         at what their own solve achieved, the rows below at weight BELOW (they keep the iterate off
         the apex of the sets, where a level with few rows, roll and pitch alone, has its minimum-norm
         solution and the projection its kinks; they move a level's optimum by ~BELOW of theirs). When
-        a level cannot be met, the arms its solution left on the boundary of their sets (at their
-        thrust limit) are frozen there for the levels below: the level's optimum fixes them (their
-        sets are strictly convex), and a pin alone would ask the dual for an unbounded multiplier.
-        Once a level's solve meets every row below it too, the rest is done."""
+        a level cannot be met: on half balls, the arms its solution left on the boundary of their sets
+        (at their thrust limit) are frozen there for the levels below (the level's optimum fixes them:
+        their sets are strictly convex; a pin alone would ask the dual for an unbounded multiplier); on
+        sectors and intervals, its squared miss is held within (1 + HOLD) of what it achieved and the
+        levels below are solved by the interior point within that bound (freezing took freedom from
+        them that the optimum keeps). Once a level's solve meets every row below it too, the rest is
+        done. The step count returned is the dual's and the interior point's together."""
         un = [x * s for x, s in zip(u, self.row_scale, strict=True)]
         rn = [r / s for r, s in zip(radii, self.var_scale, strict=True)]
         targets = list(un)
