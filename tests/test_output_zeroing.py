@@ -212,8 +212,8 @@ def test_circle_equilibrium_root_matches_scipy_fsolve():
         assert ier == 1, msg
         ours = [eq.roll_rad, eq.pitch_rad, *eq.rotor_speed_rad_s, *eq.torque_nm, eq.rate_rad_s]
         assert np.allclose(ours, z, rtol=1e-8, atol=1e-10), (radius, ours, z)
-    # beyond where fsolve finds it from the level spin (5 m and up: "not making good progress"), up to
-    # the largest orbit guidance accepts: the plant's own equilibrium (fsolve on the plant's equations,
+    # beyond where fsolve finds it from the level spin (5 m and up: "not making good progress"; guidance
+    # accepts up to 5 m, what the vehicle flies): the plant's own equilibrium (fsolve on the plant's equations,
     # from our root) agrees, to the gap between the two models that grows with the tilt (measured: rotor
     # speeds 2e-8 relative at 0.5 m, 1e-6 at 2 m, up to 7e-6 at 10 m; roll 3e-8 to 1e-5 rad)
     for radius in (5.0, 10.0, 20.0):

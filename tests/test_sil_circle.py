@@ -113,6 +113,7 @@ def test_circle_motion_acceptance_refusals_orbit_changes_and_landing(airframe):
         assert abs(min(ring) - 0.8) < 0.02 and abs(max(ring) - 0.8) < 0.02, (min(ring), max(ring))
         # the other direction and yaw behaviours it cannot fly: refused with the reason
         assert gs.command(ml.MAV_CMD_DO_ORBIT, -0.8, NAN, 0, 0, NAN, NAN, NAN) == ml.MAV_RESULT_DENIED
+        assert gs.command(ml.MAV_CMD_DO_ORBIT, 8.0, NAN, 0, 0, NAN, NAN, NAN) == ml.MAV_RESULT_DENIED  # too wide
         assert gs.command(ml.MAV_CMD_DO_ORBIT, 0.8, NAN, 1, 0, NAN, NAN, NAN) == ml.MAV_RESULT_DENIED  # initial heading
 
         # land on a shrinking circle: a soft touchdown, then disarmed on the ground

@@ -40,7 +40,9 @@ DEFAULT_RADIUS_M = 0.5  # paper 002's Table IV
 DEFAULT_RTL_ALTITUDE_M = 3.0
 LAND_RADIUS_M = 0.2
 MIN_RADIUS_M = 0.2
-MAX_RADIUS_M = 20.0
+MAX_RADIUS_M = 5.0  # flown from the 0.5 m circle, --speed max: 3-6 m held within ~0.7 m of the radius, the
+# vehicle pitched 0.22-0.30 rad to its equilibrium; 8 and 10 m (0.37, 0.40 rad) ended on the ground. (Up to
+# this stop fsolve found no equilibrium from 5 m up, so a wider circle was refused as "no steady circle".)
 # aim this far below the resting height: the controller's C3 descent is still at about 0.25 m/s when
 # it meets the ground (aiming at the ground itself, it would arrive at almost no speed and be taken
 # for landed, and disarmed, a few centimetres above it)
