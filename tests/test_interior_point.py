@@ -13,7 +13,18 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from autopilot.allocation.arm_sets import INTERVAL, J_EYE, J_RAY, J_TANGENT, J_ZERO, POINT, RAY, SECTOR, ArmSet
+from autopilot.allocation.arm_sets import (
+    HALF_BALL,
+    INTERVAL,
+    J_EYE,
+    J_RAY,
+    J_TANGENT,
+    J_ZERO,
+    POINT,
+    RAY,
+    SECTOR,
+    ArmSet,
+)
 from autopilot.allocation.interior_point import solve_level
 from autopilot.allocation.small_solve import solve_spd
 
@@ -192,11 +203,15 @@ def test_faces_of_the_minimiser():
     interval = solve_level([[[1.0, 0, 0, 0, 0, 0]]], [ArmSet(INTERVAL)], [1.0], [None], [0.4, 0, 0, 0, 0, 0],
                            [1.0] * 6, EPS, [[0.9]])
     assert interval is not None and interval.forms[0][0] == J_EYE and abs(interval.vs[0][0] - 0.4) < 1e-4
-    assert J_RAY != J_EYE
+    # short of full thrust, outside the sector: on the ray at +0.5 rad, at the request's projection onto it
+    inner = [0.0, 0.0, 0.6 * math.sin(0.9), 0.6 * math.cos(0.9), 0.0, 0.0]
+    on_ray = solve_level(cols, sets, [1.0] * 3, [None] * 3, inner, [1.0] * 6, EPS, [[0.0, 0.5]] * 3)
+    assert on_ray is not None and on_ray.forms[1][0] == J_RAY
+    assert on_ray.forms[1][2] == pytest.approx((math.sin(0.5), math.cos(0.5)))
+    assert math.hypot(*on_ray.vs[1]) == pytest.approx(0.6 * math.cos(0.4), abs=1e-3)
 
 
 def test_half_ball_arms_are_declined():
-    from autopilot.allocation.arm_sets import HALF_BALL
     assert solve_level([[[0.0] * 6] * 3], [ArmSet(HALF_BALL)], [1.0], [None], [0.0] * 6, [1.0] * 6, EPS,
                        [[0.0, 0.0, 0.5]]) is None
 

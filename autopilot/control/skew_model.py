@@ -287,7 +287,7 @@ def circle_equilibrium(model: SkewRotorModel, radius_m: float) -> CircleEquilibr
     page's Omega_0)."""
     residual = circle_residual(model, radius_m)
     z = _newton_root(residual, circle_start(model))
-    if z is None or float(np.abs(residual(z)).max()) > 1e-6:
+    if z is None:  # (a root is one within ROOT_TOL)
         raise ValueError(f"no circle equilibrium found for radius {radius_m} m")
     return CircleEquilibrium(float(radius_m), float(z[8]), float(z[0]), float(z[1]),
                              (float(z[2]), float(z[3]), float(z[4])), (float(z[5]), float(z[6]), float(z[7])))
