@@ -38,8 +38,8 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
     with RouterProcess() as router, \
             SilSession(speed=SPEED, seed=2, extra_args=["--zenoh", router.endpoint],
                        estimator="ground_truth") as (sil, direct):
-        bridge_port, ardu_port = free_udp_port(), free_udp_port()
-        with BridgeProcess(router.endpoint, [f"udpout:127.0.0.1:{bridge_port}", f"udpout:127.0.0.1:{ardu_port}"]):
+        bridge_port = free_udp_port()
+        with BridgeProcess(router.endpoint, [f"udpout:127.0.0.1:{bridge_port}"]):
             gs = GroundStation(f"udpin:127.0.0.1:{bridge_port}")
             acks: list = []
             gs.listeners.append(lambda m: acks.append(m) if m.get_type() == "COMMAND_ACK" else None)
@@ -95,21 +95,35 @@ def test_bridge_flight_bad_input_and_a_router_that_comes_back(tmp_path) -> None:
                 land(gs)
                 assert not gs.armed and sil.alive()
 
-                # 5. a second station behind the same bridge speaks ArduPilot's mode numbers (MAVProxy):
-                # its HEARTBEAT carries ArduCopter's number (a frame for it alone), the first one's PX4's
-                ardu = GroundStation(f"udpin:127.0.0.1:{ardu_port}", source_system=254)
-                try:
-                    ardu.wait_heartbeat()  # its clock starts at the vehicle's
-                    ardu.conn.mav.set_mode_send(1, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5)  # ArduPilot-only
-                    ardu.wait_until(lambda: ardu.latest.get("HEARTBEAT") is not None
-                                    and ardu.latest["HEARTBEAT"].custom_mode in (5, 9), 10, "an ArduCopter HEARTBEAT")
-                    gs.wait_sim_time(2.0)
-                    assert gs.latest["HEARTBEAT"].custom_mode >= 1 << 16  # PX4's encoding: main mode << 16
-                finally:
-                    ardu.close()
             finally:
                 prober.close()
                 gs.close()
+
+
+def test_a_station_behind_the_bridge_speaking_ardupilot_gets_its_own_heartbeat() -> None:
+    """Two stations behind one bridge: the one that speaks ArduPilot's mode numbers (MAVProxy) gets a
+    HEARTBEAT carrying ArduCopter's number (a frame for it alone, addressed through the bridge), the other
+    PX4's. Its own session, not after the router's restart above: there, in 2 of 3 full suites on this
+    machine, no variant reached the station (never alone, nor beside two busy cores)."""
+    with RouterProcess() as router, \
+            SilSession(speed=SPEED, seed=2, extra_args=["--zenoh", router.endpoint],
+                       estimator="ground_truth") as (sil, direct):
+        px4_port, ardu_port = free_udp_port(), free_udp_port()
+        with BridgeProcess(router.endpoint, [f"udpout:127.0.0.1:{px4_port}", f"udpout:127.0.0.1:{ardu_port}"]):
+            px4 = GroundStation(f"udpin:127.0.0.1:{px4_port}")
+            ardu = GroundStation(f"udpin:127.0.0.1:{ardu_port}", source_system=254)
+            try:
+                px4.wait_heartbeat()
+                ardu.wait_heartbeat()  # its clock starts at the vehicle's
+                ardu.conn.mav.set_mode_send(1, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5)  # LOITER: ArduPilot-only
+                ardu.wait_until(lambda: ardu.latest.get("HEARTBEAT") is not None
+                                and ardu.latest["HEARTBEAT"].custom_mode == 5, 10, "an ArduCopter LOITER HEARTBEAT")
+                px4.wait_sim_time(2.0)
+                assert px4.latest["HEARTBEAT"].custom_mode == (4 << 16) | (3 << 24)  # PX4's AUTO.LOITER
+                assert sil.alive()
+            finally:
+                ardu.close()
+                px4.close()
 
 
 # --- the sim link over zenoh: the same flight as over TCP ----------------------------------------
