@@ -46,7 +46,7 @@ demo: $(NATIVE_STAMP)
 # own tests of the compiled modules once more on the sources (tests/test_native.py flies both, bit for bit)
 PURE_TESTS := tests/test_sim_physics.py tests/test_sim_kinematics.py tests/test_sim_torque_rotors.py \
 	tests/test_sensors.py tests/test_allocation.py tests/test_control_law.py tests/test_fl_hinf.py \
-	tests/test_model_consistency.py tests/test_interior_point.py
+	tests/test_model_consistency.py tests/test_interior_point.py tests/test_fast_packer.py tests/test_fast_parser.py
 
 test: $(NATIVE_STAMP)
 	@$(COMPILE)

@@ -88,6 +88,7 @@ class Autopilot:
         self.last_reject_notice_t = -1e9
         self.sim_outbox: list[Any] = []
         self._feedback_inbox: list[Any] = []  # TRI_ACTUATOR_STATE since the last serve()
+        self.announced_mode: FlightMode | None = None  # the CURRENT_MODE last sent (gcs/standard_modes.py)
 
         self.time_usec = 0
         self.t = 0.0
@@ -294,8 +295,11 @@ class Autopilot:
         settle = getattr(self.estimator, "settle", None)
         if settle is not None:
             settle()  # the EKF's covariance and fusion: after the actuators left, before anything reports it
-        with self.gcs.batch():
+        batching = self.gcs.begin_batch()
+        try:
             self._serve(time_usec)
+        finally:
+            self.gcs.end_batch(batching)
 
     def _serve(self, time_usec: int) -> None:
         for name, build in self.telemetry.due(time_usec):

@@ -389,7 +389,7 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
 def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, buses: Buses | None,
          runners: list[Runner], params_file: Path) -> int:
     try:
-        sim = SimClient.over(sim_transport(args.sim, args.sysid, buses))
+        sim = SimClient(sim_transport(args.sim, args.sysid, buses))
     except Unreachable as e:
         print(f"tri-autopilot: cannot reach the simulator at {args.sim}: {e}", file=sys.stderr)
         gcs.close()

@@ -21,6 +21,7 @@ import contextlib
 import time
 from typing import Any
 
+from autopilot.sim_link_errors import SimLinkError, SimLinkLost
 from autopilot.timing import SilenceWatchdog
 from autopilot.transports.base import CLOSED, GARBAGE, RESET, SILENT, LinkLost, Transport, Unreachable
 from autopilot.transports.tcp import TcpClientTransport
@@ -38,19 +39,6 @@ SIM_LINK_SYSID, SIM_LINK_COMPID = 1, 1
 __all__ = ["CLOSED", "GARBAGE", "RESET", "SILENT", "SimClient", "SimLinkError", "SimLinkLost"]
 
 
-class SimLinkError(ConnectionError):
-    """The simulator cannot be reached, or closed the link."""
-
-
-class SimLinkLost(SimLinkError):
-    """The link ended mid-run. ``cause``: RESET, CLOSED, SILENT or GARBAGE; str(): why, for people."""
-
-    def __init__(self, cause: str, reason: str) -> None:
-        super().__init__(reason)
-        self.cause = cause
-        self.reason = reason
-
-
 # poll this long, and only while the last wait was shorter: --speed max, never a paced run (its waits are
 # most of a period). 1 ms as the simulator's: with 0.25 ms, an hour when this VM runs at half speed pushed
 # the simulator's answers past it, and every wait became a sleep with a wake-up of up to a millisecond
@@ -62,23 +50,8 @@ def _new_parser() -> FastParser:
 
 
 class SimClient:
-    def __init__(self, host: str, port: int, connect_timeout_s: float = 20.0,
-                 watchdog: SilenceWatchdog | None = None) -> None:
-        """Over TCP to tri-sim at host:port (retried until connect_timeout_s)."""
-        try:
-            transport = TcpClientTransport(host, port, connect_timeout_s, peer_name="the simulator")
-        except Unreachable as e:
-            raise SimLinkError(f"cannot reach the simulator at tcp:{host}:{port}: {e}") from e
-        self._setup(transport, watchdog)
-
-    @classmethod
-    def over(cls, transport: Transport, watchdog: SilenceWatchdog | None = None) -> SimClient:
+    def __init__(self, transport: Transport, watchdog: SilenceWatchdog | None = None) -> None:
         """Over a transport already made (autopilot/transports/endpoints.py: sim_transport)."""
-        client = cls.__new__(cls)
-        client._setup(transport, watchdog)
-        return client
-
-    def _setup(self, transport: Transport, watchdog: SilenceWatchdog | None) -> None:
         self.transport = transport
         self.packer = FramePacker(SIM_LINK_SYSID, SIM_LINK_COMPID)  # pymavlink's bytes, a fifth of its time
         self.parser = _new_parser()
@@ -92,6 +65,16 @@ class SimClient:
         # at --speed max: a 1.4x faster SIL); at real time the waits are longer and nothing is polled
         self._spins = isinstance(transport, TcpClientTransport)
         self._last_wait_s = SPIN_S
+
+    @classmethod
+    def connect(cls, host: str, port: int, connect_timeout_s: float = 20.0,
+                watchdog: SilenceWatchdog | None = None) -> SimClient:
+        """Over TCP to tri-sim at host:port (retried until connect_timeout_s)."""
+        try:
+            transport = TcpClientTransport(host, port, connect_timeout_s, peer_name="the simulator")
+        except Unreachable as e:
+            raise SimLinkError(f"cannot reach the simulator at tcp:{host}:{port}: {e}") from e
+        return cls(transport, watchdog)
 
     def watch(self, period_s: float, lockstep: bool, floor_s: float | None = None) -> None:
         """Start the silence watchdog for this control period and mode (see autopilot.timing)."""

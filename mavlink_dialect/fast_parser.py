@@ -11,6 +11,7 @@ pymavlink's: bad CRCs and skipped garbage come back as BAD_DATA messages for the
 from __future__ import annotations
 
 from collections.abc import Iterable
+from functools import partialmethod
 from typing import Any
 
 from . import trirotor as mavlink
@@ -59,6 +60,7 @@ def _as_pymavlink(cls: Any, state: dict[str, Any]) -> Any:
 
 
 def _reduce(msg: Any) -> tuple[Any, tuple[Any, dict[str, Any]]]:
+    """The lean type's __reduce__ (bound by partialmethod: a compiled function is no descriptor)."""
     return _as_pymavlink, (type(msg).__mro__[1], dict(msg.__dict__))
 
 
@@ -73,7 +75,7 @@ def lean_class(cls: Any) -> Any:
     lean = _LEAN.get(cls)
     if lean is None:
         lean = _LEAN[cls] = type(cls.__name__, (cls,), {"__module__": cls.__module__, "__qualname__": cls.__qualname__,
-                                                       "__doc__": cls.__doc__, "__reduce__": _reduce,
+                                                       "__doc__": cls.__doc__, "__reduce__": partialmethod(_reduce),
                                                        **_constants(cls)})
     return lean
 

@@ -29,8 +29,26 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 MODULES = (
-    # not the lean frame codec (mavlink_dialect/fast_*.py: 1-4 µs a frame faster compiled): the pytest plugin
-    # imports it before tests/conftest.py can put the loader ahead of pytest's assertion rewriting
+    # the sim link's glue: the lean frame codec, the period accounting and both ends' transports (the pytest
+    # plugin imports none of them at start-up, before tests/conftest.py can put the loader ahead of pytest's
+    # assertion rewriting)
+    "mavlink_dialect/fast_parser.py",
+    "mavlink_dialect/fast_packer.py",
+    "mavlink_dialect/period_costs.py",
+    "simulator/sim_link.py",
+    "autopilot/sim_client.py",
+    "autopilot/transports/tcp.py",
+    "autopilot/transports/udp.py",
+    "autopilot/app.py",
+    "autopilot/commander.py",
+    "autopilot/failsafes.py",
+    "autopilot/estimator_failsafe.py",
+    "autopilot/output_map.py",
+    "autopilot/timing.py",
+    "autopilot/gcs/link.py",
+    "autopilot/gcs/telemetry.py",
+    "autopilot/gcs/estimator_telemetry.py",
+    "autopilot/mission/service.py",
     "simulator/rigid_body.py",
     "simulator/rotor_body.py",
     "simulator/actuators.py",

@@ -77,15 +77,19 @@ def reference_count(datagram: bytes) -> tuple[int, int]:
     return kinds.count("BAD_DATA") + (1 if mav.buf_len() else 0), sum(k.startswith("UNKNOWN_") for k in kinds)
 
 
-class CountingUdp(UdpTransport):
-    """The autopilot's UDP transport, counting the datagrams it hands to the link."""
+class CountingUdp:
+    """The autopilot's UDP transport, counting the datagrams it hands to the link (around it: a compiled
+    class cannot be subclassed by a test)."""
 
     def __init__(self) -> None:
-        super().__init__(("127.0.0.1", 0), [])
+        self.udp = UdpTransport(("127.0.0.1", 0), [])
         self.datagrams_received = 0
 
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.udp, name)
+
     def receive(self) -> list[tuple[bytes, Any]]:
-        out = super().receive()
+        out = self.udp.receive()
         self.datagrams_received += len(out)
         return out
 
@@ -291,7 +295,7 @@ def test_sil_answers_every_command_sent_between_garbage_datagrams():
 
 
 def test_a_batch_leaves_as_whole_frame_datagrams_in_order() -> None:
-    """GcsLink.batch (the autopilot's serve step): the frames for one station share datagrams of whole
+    """GcsLink.begin_batch / end_batch (the autopilot's serve step): the frames for one station share datagrams of whole
     frames, at most MAX_DATAGRAM bytes, in the order sent; outside a batch each frame is its own datagram."""
     from autopilot.transports.udp import MAX_DATAGRAM
 
@@ -301,11 +305,12 @@ def test_a_batch_leaves_as_whole_frame_datagrams_in_order() -> None:
         udp = UdpTransport(("127.0.0.1", 0), [station.getsockname()])
         link = GcsLink([udp])
         texts = [f"batched {k:03d} " + "x" * 30 for k in range(60)]
-        with link.batch():
-            for k, t in enumerate(texts):
-                link.send(ml.MAVLink_statustext_message(6, t.encode(), 0, 0))
-                if k == 9:
-                    assert udp.datagrams_sent == 0  # under MAX_DATAGRAM nothing leaves before the end
+        batching = link.begin_batch()
+        for k, t in enumerate(texts):
+            link.send(ml.MAVLink_statustext_message(6, t.encode(), 0, 0))
+            if k == 9:
+                assert udp.datagrams_sent == 0  # under MAX_DATAGRAM nothing leaves before the end
+        link.end_batch(batching)
         link.send(ml.MAVLink_statustext_message(6, b"alone", 0, 0))
         datagrams = []
         while len(datagrams) < udp.datagrams_sent:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import pytest
 from airframe_sets import ALL_AIRFRAMES
+from frame_capture import FrameCapture
 
 from autopilot.modes import FlightMode
 from benchmarks.inprocess_flight import InProcessFlight
@@ -29,8 +30,8 @@ def test_every_airframe_takes_off_and_holds_in_one_process(airframe):
 def test_every_airframe_lands_with_the_estimate_on_the_ground(airframe):
     flight = InProcessFlight(airframe)
     flight.airborne(altitude_m=3.0, settle_s=8.0)
-    said: list[str] = []
-    flight.ap.gcs.statustext = lambda severity, text: said.append(text)
+    station = FrameCapture()
+    flight.ap.gcs.transports.append(station)  # what a ground station would be told
     assert flight.ap.commander.land(flight.ap.t)[0] == 0
     worst_z = 0.0
     for _ in range(round(90.0 / 0.004)):
@@ -39,7 +40,9 @@ def test_every_airframe_lands_with_the_estimate_on_the_ground(airframe):
             worst_z = max(worst_z, abs(flight.ap.state.pos_ned[2] - flight.vehicle.body.pz))
         if not flight.ap.commander.status.armed:
             break
-    assert not flight.ap.commander.status.armed and any("landed" in s for s in said), said
+    assert not flight.ap.commander.status.armed
     flight.run(3.0)  # on the ground, disarmed
+    said = station.texts()
+    assert any("landed" in s for s in said), said
     assert not [s for s in said if "rejected" in s], said
     assert worst_z < 0.15  # the estimate's height on the ground: GPS-aided, within its accuracy

@@ -6,6 +6,7 @@ import json
 import math
 
 import pytest
+from frame_capture import FrameCapture
 
 from airframes import load_airframe
 from autopilot.app import Autopilot
@@ -49,10 +50,7 @@ def test_geo_round_trip_and_telemetry_agree():
     back = global_to_local(HOME, lat, lon, alt)
     assert all(abs(a - b) < 1e-6 for a, b in zip(ned, back, strict=True))
 
-    class Ap:
-        home = HOME
-
-    lat_e7, lon_e7, alt_mm = telemetry_local_to_global(Ap(), ned)  # type: ignore[arg-type]
+    lat_e7, lon_e7, alt_mm = telemetry_local_to_global(HOME, ned)
     assert (lat_e7, lon_e7) == (round(lat * 1e7), round(lon * 1e7)) and alt_mm == round(alt * 1000)
 
 
@@ -115,24 +113,10 @@ def test_bad_items_are_refused_with_their_code(wire, code):
 
 # --- the protocol, in-process, on the autopilot clock -----------------------------------------
 
-class Capture(GcsLink):
-    def __init__(self) -> None:
-        super().__init__([])
-        self.sent: list = []
-
-    def send(self, msg) -> None:
-        self.sent.append(msg)
-
-    def take(self, kind: str) -> list:
-        out = [m for m in self.sent if m.get_type() == kind]
-        self.sent.clear()
-        return out
-
-
 @pytest.fixture
 def vehicle():
-    link = Capture()
-    ap = Autopilot(load_airframe("tilt_tri_2dof"), link)
+    link = FrameCapture()
+    ap = Autopilot(load_airframe("tilt_tri_2dof"), GcsLink([link]))
     ap.tick(1000)
     gcs = new_mav(255, 190)
 

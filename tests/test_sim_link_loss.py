@@ -121,7 +121,7 @@ def linked(lockstep: bool = False, floor_s: float = 0.05) -> Iterator[tuple[Fake
     sim = FakeSim()
     client = None
     try:
-        client = SimClient("127.0.0.1", sim.port, connect_timeout_s=5.0)
+        client = SimClient.connect("127.0.0.1", sim.port, connect_timeout_s=5.0)
         sim.accept()
         client.watch(PERIOD_S, lockstep=lockstep, floor_s=floor_s)
         sim.send(sim.batch())
@@ -232,7 +232,7 @@ def test_lockstep_silence_counts_from_the_answer():
 
 def test_nothing_ever_sent_is_silence_after_the_start_up_limit():
     sim = FakeSim()
-    client = SimClient("127.0.0.1", sim.port, connect_timeout_s=5.0, watchdog=SilenceWatchdog(
+    client = SimClient.connect("127.0.0.1", sim.port, connect_timeout_s=5.0, watchdog=SilenceWatchdog(
         PERIOD_S, lockstep=True, start_s=0.2))
     try:
         sim.accept()

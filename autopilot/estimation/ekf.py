@@ -180,6 +180,9 @@ class EkfEstimator:
         self._out_offset = [0.0] * 6  # output minus filter, velocity then position (decays by output_tau_s)
         self._out_seen = [0.0] * 6  # the filter's accumulated corrections when the output last looked
         self._out_t: float | None = None
+        self._rev = 0  # counts the inputs that may change the filter: valid is worked out once per change
+        self._valid_rev = -1
+        self._valid_memo = False
 
     # --- messages ---------------------------------------------------------------------------
 
@@ -197,6 +200,7 @@ class EkfEstimator:
 
     def on_hil_sensor(self, msg: Any) -> None:
         """One control period: predict, accumulate baro and mag, queue what is due, fuse one group."""
+        self._rev += 1
         t_us = int(msg.time_usec)
         last = self._t_us
         if last is not None and t_us <= last:
@@ -267,6 +271,7 @@ class EkfEstimator:
         if not self._unsettled:
             return
         self._unsettled = False
+        self._rev += 1
         kf, fu, tick = self._kf, self._fusion, self._tick
         kf.propagate_covariance()
         if tick % SUPERVISE_EVERY == 17:
@@ -281,6 +286,7 @@ class EkfEstimator:
 
     def on_hil_gps(self, msg: Any) -> None:
         """Queue a usable fix (3D, accuracy within gps_max_eph_m / gps_max_epv_m) for fusion."""
+        self._rev += 1
         self.settle()  # after the previous period's fusion, as without settle_later
         tn = self.tuning
         eph, epv = int(msg.eph), int(msg.epv)
@@ -558,8 +564,12 @@ class EkfEstimator:
     @property
     def valid(self) -> bool:
         """Usable to fly on: attitude converged, horizontal position and height aided (or dead-reckoned
-        for less than noaid_timeout_s)."""
-        return self.attitude_valid and self.position_valid and self.height_valid
+        for less than noaid_timeout_s). Worked out once per input (the loop, its failsafes and telemetry
+        ask it several times a period); a tuning parameter changed takes effect with the next input."""
+        if self._valid_rev != self._rev:
+            self._valid_rev = self._rev
+            self._valid_memo = self.attitude_valid and self.position_valid and self.height_valid
+        return self._valid_memo
 
     @property
     def healthy(self) -> bool:

@@ -142,9 +142,15 @@ class GateBook:
         since = self.rejecting_since_us[src]
         return 0 if since is None else t_us - since
 
-    def last_of(self, *sources: int) -> int | None:
-        times = [t for t in (self.last_fused_us[s] for s in sources) if t is not None]
-        return max(times) if times else None
+    def last_of(self, a: int, b: int) -> int | None:
+        """The later of two sources' last fusions (None if neither fused yet). Two named, not *sources: the
+        validity checks ask it every period, and the generic form took 0.5 µs compiled."""
+        ta, tb = self.last_fused_us[a], self.last_fused_us[b]
+        if ta is None:
+            return tb
+        if tb is None:
+            return ta
+        return ta if ta >= tb else tb
 
 
 _UPPER_6: Final = np.triu_indices(6)  # ODOMETRY's row-major upper triangle (numpy builds it anew on each call)

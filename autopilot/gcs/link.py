@@ -18,8 +18,6 @@ handled only when correctly signed; the rest are counted and dropped.
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any, BinaryIO
 
 from autopilot.gcs.signing import LinkSigning
@@ -84,18 +82,19 @@ class GcsLink:
         for t in self.transports:
             t.send(data)
 
-    @contextmanager
-    def batch(self) -> Iterator[None]:
-        """Frames sent inside go out together at the end: one datagram per station on UDP (what PX4
-        sends per loop iteration), instead of one per frame. Other transports send as they go."""
+    def begin_batch(self) -> list[Any]:
+        """Frames sent until end_batch(these) go out together: one datagram per station on UDP (what PX4
+        sends per loop iteration), instead of one per frame. Other transports send as they go. Two calls,
+        not a context manager: the generator and contextlib's wrapper cost the tick ~4 % of its time."""
         batching = [t for t in self.transports if hasattr(t, "begin_batch")]
         for t in batching:
-            t.begin_batch()  # type: ignore[attr-defined]
-        try:
-            yield
-        finally:
-            for t in batching:
-                t.flush()  # type: ignore[attr-defined]
+            t.begin_batch()
+        return batching
+
+    @staticmethod
+    def end_batch(batching: list[Any]) -> None:
+        for t in batching:
+            t.flush()
 
     def send_variants(self, msg: Any, variants: dict[tuple[int, Peer], Any]) -> None:
         """msg to everyone but the peers in variants, which get their own message instead (a

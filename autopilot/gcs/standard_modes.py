@@ -11,7 +11,6 @@ AVAILABLE_MODES_MONITOR is not sent: the set of modes never changes while runnin
 
 from __future__ import annotations
 
-import weakref
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED, FAILED
@@ -63,14 +62,11 @@ def current_mode(ap: Autopilot) -> Any:
                                            mode.custom_mode, 0)
 
 
-_last_mode: weakref.WeakKeyDictionary[Autopilot, FlightMode] = weakref.WeakKeyDictionary()  # mode announced last
-
-
 @tick_hook
 def announce_mode_change(ap: Autopilot) -> None:
     mode = ap.commander.status.mode
-    if _last_mode.get(ap) != mode:
-        _last_mode[ap] = mode
+    if ap.announced_mode != mode:
+        ap.announced_mode = mode
         ap.gcs.send(current_mode(ap))
 
 

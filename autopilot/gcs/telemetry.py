@@ -10,6 +10,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from autopilot import geo
 from autopilot.modes import ARDUPILOT_NUMBER
 from mavlink_dialect import mavlink as ml
 
@@ -19,7 +20,6 @@ if TYPE_CHECKING:
 Builder = Callable[["Autopilot"], Any]
 STREAMS: dict[str, tuple[float, Builder]] = {}  # name -> (default rate Hz, builder)
 
-EARTH_RADIUS_M = 6378137.0
 NAN3 = [math.nan] * 3
 
 SENSORS_PRESENT = (
@@ -40,11 +40,10 @@ def stream(name: str, rate_hz: float) -> Callable[[Builder], Builder]:
     return deco
 
 
-def local_to_global(ap: Autopilot, pos_ned: tuple[float, float, float]) -> tuple[int, int, int]:
-    lat0, lon0, alt0 = ap.home
-    lat = lat0 + math.degrees(pos_ned[0] / EARTH_RADIUS_M)
-    lon = lon0 + math.degrees(pos_ned[1] / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
-    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((alt0 - pos_ned[2]) * 1000))
+def local_to_global(home: geo.Home, pos_ned: tuple[float, float, float]) -> tuple[int, int, int]:
+    """GLOBAL_POSITION_INT's lat, lon (1e-7 degrees) and alt (mm) of a point NED of home."""
+    lat, lon, alt = geo.local_to_global(home, pos_ned)
+    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000))
 
 
 @stream("HEARTBEAT", 1.0)
@@ -123,7 +122,7 @@ def global_position_int(ap: Autopilot) -> Any:
     if not ap.estimator_valid:
         return None  # as LOCAL_POSITION_NED (PX4 publishes a global position only once it is valid)
     s = ap.state
-    lat, lon, alt = local_to_global(ap, s.pos_ned)
+    lat, lon, alt = local_to_global(ap.home, s.pos_ned)
     rel = int(round(-s.pos_ned[2] * 1000))
     v = [int(max(-32767, min(32767, round(c * 100)))) for c in s.vel_ned]
     hdg = int(round(math.degrees(s.euler[2]) % 360.0 * 100)) % 36000
@@ -132,7 +131,7 @@ def global_position_int(ap: Autopilot) -> Any:
 
 @stream("HOME_POSITION", 0.5)
 def home_position(ap: Autopilot) -> Any:
-    lat, lon, alt = local_to_global(ap, (0.0, 0.0, 0.0))
+    lat, lon, alt = local_to_global(ap.home, (0.0, 0.0, 0.0))
     return ml.MAVLink_home_position_message(lat, lon, alt, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
                                             ap.time_usec)
 

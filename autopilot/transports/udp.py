@@ -26,6 +26,8 @@ class UdpTransport:
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(bind)
         self.sock.setblocking(False)
+        self._poll = select.poll()  # asked before each drain: an empty recvfrom raises (2.2 µs here, a poll 1.1 µs)
+        self._poll.register(self.sock, select.POLLIN)
         self.targets: list[Peer] = list(targets)
         self.peers: list[Peer] = []
         self.send_errors = 0
@@ -37,7 +39,9 @@ class UdpTransport:
         return int(self.sock.getsockname()[1])
 
     def receive(self) -> list[tuple[bytes, Peer]]:
-        out = []
+        out: list[tuple[bytes, Peer]] = []
+        if not self._poll.poll(0):  # the usual period: nothing from any station
+            return out
         for _ in range(256):  # bounded: a flood cannot starve the control loop
             try:
                 data, peer = self.sock.recvfrom(65535)

@@ -30,13 +30,16 @@ import json
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
 from airframes import available_airframes, load_airframe
-from gcs_tools.sil_session import SilSession
-from gcs_tools.testing.vehicle import Vehicle
+
+if TYPE_CHECKING:  # imported by the fixtures: pytest loads this plugin before a conftest can put the compiled
+    # modules' loader ahead of its assertion rewriting, and the session reaches the compiled frame codec
+    from gcs_tools.sil_session import SilSession
+    from gcs_tools.testing.vehicle import Vehicle
 
 DEFAULT_AIRFRAME = "tilt_tri_2dof"
 NO_AIRFRAME = "no-airframe-with-these-capabilities"
@@ -105,6 +108,8 @@ def sil(request: pytest.FixtureRequest, tmp_path: Path, tri_airframe: str) -> It
         args += ["--params-file", str(overlay)]
     else:
         args += ["--params-file", str(tmp_path / "params.yaml")]  # never the user's own overlay
+    from gcs_tools.sil_session import SilSession
+
     tlog = tmp_path / "flight.tlog"
     session = SilSession(speed=str(opts.get("speed", request.config.getoption("--tri-speed"))),
                          seed=int(opts.get("seed", request.config.getoption("--tri-seed"))), airframe=tri_airframe,
@@ -122,6 +127,8 @@ def sil(request: pytest.FixtureRequest, tmp_path: Path, tri_airframe: str) -> It
 @pytest.fixture
 def ground_station(request: pytest.FixtureRequest, sil: SilSession, tri_airframe: str) -> Vehicle:
     """The connected vehicle (gcs_tools.testing.Vehicle); faults of the tri_sil marker injected."""
+    from gcs_tools.testing.vehicle import Vehicle
+
     assert sil.gs is not None
     vehicle = Vehicle(sil.gs, tri_airframe, getattr(request.node, "tri_tlog", None))
     vehicle.gs.wait_heartbeat()
