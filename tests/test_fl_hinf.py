@@ -181,6 +181,37 @@ def test_allocation_respects_limits_and_the_servo_rate(wrench):
             assert max(abs(a - b) for a, b in zip(r.achieved, r.requested, strict=True)) > 0 or r.saturated_mask
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(0.0, 1.3), min_size=3, max_size=3), st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3),
+       st.floats(0.3, 1.0))
+def test_free_arms_path_equals_the_general_one(throttle, alphas, efficiency):
+    """With every arm live and free, the inside test and rho are written out (_Plan.free_arms); the general
+    per-set loop, forced on a twin, gives the same result bit for bit: inside the sectors and outside them
+    (speeds to 1.3x the limit, tilts to 2 rad against the servo's range), a weak motor included."""
+    from autopilot.health.types import nominal_health
+
+    speeds = tuple(u * W_MAX for u in throttle)
+    u = Wrench(*(effectiveness_matrix(AF) @ np.array(rho_of(speeds, tuple(alphas)))))
+    health = nominal_health((1, 1, 1))._replace(motor_efficiency=(efficiency, 1.0, 1.0))
+    fast = TiltInverseMapAllocator(AF, AF.autopilot.allocator)
+    general = TiltInverseMapAllocator(AF, AF.autopilot.allocator)
+    for a in (fast, general):
+        a.set_health(health)
+    assert fast._plan.free_arms
+    general._plan.free_arms = False
+    for _ in range(2):  # the second call starts from the first one's tilts and duals
+        rf, rg = fast.allocate(u), general.allocate(u)
+        assert rf == rg
+        assert fast.axes_given_up == general.axes_given_up and fast._last_tilts == general._last_tilts
+
+
+def test_a_dead_arm_leaves_the_written_out_path():
+    alloc = TiltInverseMapAllocator(AF, AF.autopilot.allocator)
+    assert alloc._plan.free_arms
+    alloc.set_health(alloc.health._replace(version=1, motor_efficiency=(1.0, 0.0, 1.0)))
+    assert not alloc._plan.free_arms and alloc._plan.live == [0, 2]
+
+
 def test_nonfinite_request_gives_zero_wrench():
     alloc = TiltInverseMapAllocator(AF, AF.autopilot.allocator)
     r = alloc.allocate(Wrench(math.nan, 0.0, -10.0, 0.0, 0.0, 0.0))

@@ -50,6 +50,27 @@ def rows_times(rows: list[Row6], u: Sequence[float]) -> list[float]:
     return out
 
 
+def largest_miss(achieved: Sequence[float], u: Sequence[float]) -> float:
+    """max |achieved_a - u_a| over a wrench's six axes (compiled: comparisons of floats, not max over map
+    objects; the first of equals kept, as max does)."""
+    m = 0.0
+    for k in range(6):
+        d = abs(achieved[k] - u[k])
+        if k == 0 or d > m:
+            m = d
+    return m
+
+
+def largest_magnitude(u: Sequence[float]) -> float:
+    """max |u_a| over a wrench's six axes."""
+    m = 0.0
+    for k in range(6):
+        d = abs(u[k])
+        if k == 0 or d > m:
+            m = d
+    return m
+
+
 def rows_times9(rows: list[Row9], c: Sequence[float]) -> list[float]:
     """M c for a 9-vector (three arms' C): written out, half the time of sum(map(mul, row, c)) per row."""
     c0, c1, c2, c3, c4, c5, c6, c7, c8 = c

@@ -33,13 +33,12 @@ Plain floats per step; numpy only at construction and when the health changes.
 from __future__ import annotations
 
 import math
-from operator import sub
 
 import numpy as np
 
 from airframes import Airframe
 from autopilot.allocation.arm_sets import INTERVAL, SECTOR, ArmSet, contains, project
-from autopilot.allocation.common import finite_request, rows6, rows_times
+from autopilot.allocation.common import finite_request, largest_magnitude, largest_miss, rows6, rows_times
 from autopilot.allocation.health_report import HealthAware, axes_not_achieved
 from autopilot.allocation.prioritized import (
     PrioritizedLeastSquares,
@@ -65,13 +64,15 @@ class _Plan:
     """The matrices of one structure: which arms are live, which have a fixed direction."""
 
     def __init__(self, live: list[int], sets: list[ArmSet], stuck: list[float], t: np.ndarray,
-                 solver: PrioritizedLeastSquares) -> None:
+                 solver: PrioritizedLeastSquares, n_arms: int) -> None:
         self.live = live  # rotor of each arm in the allocation
         self.sets = sets
         self.stuck = stuck  # the fixed angle of an INTERVAL arm, NaN otherwise
         self.offsets = [sum(s.k for s in sets[:j]) for j in range(len(sets))]
         self.t_rows = rows6(t)
         self.solver = solver
+        # every arm live and free to tilt (every tick of a healthy flight): v is (rho_t, rho_v) of arm i at 2 i
+        self.free_arms = live == list(range(n_arms)) and all(s.kind == SECTOR for s in sets)
 
 
 class TiltInverseMapAllocator(HealthAware):
@@ -141,13 +142,32 @@ class TiltInverseMapAllocator(HealthAware):
         else:
             t = np.zeros((0, 6))
         solver = PrioritizedLeastSquares(blocks, sets, [self.w2_max] * len(live), self.row_scale, self.levels)
-        return _Plan(live, sets, stuck, t, solver)
+        return _Plan(live, sets, stuck, t, solver, n)
 
     def _balance_achieved(self, wrench: tuple[float, ...]) -> list[float]:
         rho, _, _ = self._solve(wrench, None)
         return rows_times(self._e_rows, rho)
 
     # --- pieces ------------------------------------------------------------------------------
+
+    def _inside(self, v: list[float], radii: list[float]) -> bool:
+        """Whether the pseudo-inverse's v lies in every arm's set (arm_sets.contains of each arm)."""
+        plan = self._plan
+        if not plan.free_arms:
+            return all(contains(s, r, v[o:o + s.k]) for s, r, o in zip(plan.sets, radii, plan.offsets, strict=True))
+        # contains() of a SECTOR written out for the arms at 2 i: no slice, no generator (half this call's time)
+        lo, hi = self.a_lo - 1e-12, self.a_hi + 1e-12
+        for i in range(len(radii)):
+            rt, rv = v[2 * i], v[2 * i + 1]
+            r = radii[i]
+            if rt * rt + rv * rv > r * r:
+                return False
+            if rt == 0.0 and rv == 0.0:
+                continue  # no thrust: in every sector (its apex)
+            ang = math.atan2(rt, rv)
+            if not lo <= ang <= hi:  # (NaN fails too)
+                return False
+        return True
 
     def _solve(self, u: tuple[float, ...], duals: list[list[float]] | None
                ) -> tuple[list[float], bool, list[list[float]] | None]:
@@ -156,10 +176,13 @@ class TiltInverseMapAllocator(HealthAware):
         n = self.n_arms
         v = rows_times(plan.t_rows, u)
         radii = [self._radius[i] for i in plan.live]
-        inside = all(contains(s, r, v[o:o + s.k]) for s, r, o in zip(plan.sets, radii, plan.offsets, strict=True))
+        inside = self._inside(v, radii)
         if not inside:
             parts, duals, _ = plan.solver.solve(u, radii, duals)
             v = [x for part in parts for x in part]
+        if plan.free_arms:
+            rho = [v[2 * i] for i in range(n)] + [v[2 * i + 1] for i in range(n)]
+            return rho, inside, duals
         rho = [0.0] * (2 * n)
         for i, s, o, a_s in zip(plan.live, plan.sets, plan.offsets, plan.stuck, strict=True):
             if s.kind == SECTOR:
@@ -220,7 +243,7 @@ class TiltInverseMapAllocator(HealthAware):
         ach = rows_times(self._e_rows, achieved_rho)
         achieved = Wrench(ach[0], ach[1], ach[2], ach[3], ach[4], ach[5])
         u = tuple(wrench)
-        if exact and max(map(abs, map(sub, ach, u))) > 1e-6 * (1.0 + max(map(abs, u))):
+        if exact and largest_miss(ach, u) > 1e-6 * (1.0 + largest_magnitude(u)):
             exact = False  # a structure with fewer inputs than axes: the lexicographic solution gave some up
         self.axes_given_up = 0 if exact else axes_not_achieved(u, ach, self.row_scale)
         return AllocationResult(ActuatorSetpoint(tuple(thrust), tuple(tilts)), wrench, achieved, sat, exact, 0)
