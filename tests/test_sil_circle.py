@@ -147,3 +147,42 @@ def test_circle_rtl_and_refusals_on_the_ground(airframe):
         x, y, _ = gs.position()
         assert math.hypot(x, y) < 0.5  # landed on the small circle about home
         assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", CIRCLE_AIRFRAMES)
+def test_a_circle_asked_for_while_the_spin_settles_is_flown_from_the_settled_circle(airframe):
+    """After a take-off the vehicle holds while its spin settles (guidance/circle_motion.py: SETTLE_S), then
+    circles. A DO_ORBIT (as MAVSDK sends it: here, relative altitude, 4 m) or a LAND 2 s into that settle
+    is accepted at once and flown from the settled circle: started from the hold itself, the 4 m orbit
+    swung out 65 m before it closed, and the landing touched down 2 m off its point."""
+    with SilSession(speed="max", seed=9, airframe=airframe, estimator=TRUTH) as (sil, gs):
+        gs.wait_heartbeat()
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.wait_until(lambda: any(s.startswith("takeoff complete") for s in gs.statustexts), 30.0, "the take-off")
+        gs.wait_sim_time(2.0)
+        x0, y0, z0 = gs.position()
+        lat = 47.397742 + math.degrees(x0 / 6378137.0)
+        lon = 8.545594 + math.degrees(y0 / (6378137.0 * math.cos(math.radians(47.397742))))
+        assert gs.command_int(ml.MAV_CMD_DO_ORBIT, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 4.0, 2.0, 0, NAN,
+                              round(lat * 1e7), round(lon * 1e7), -z0) == ml.MAV_RESULT_ACCEPTED
+        ring: list[tuple[float, float]] = []
+        gs.wait_sim_time(40.0, lambda: ring.append((gs.t, math.hypot(gs.position()[0] - x0, gs.position()[1] - y0))))
+        assert max(d for _, d in ring) < 5.0, max(ring, key=lambda r: r[1])
+        last = [d for t, d in ring if t >= ring[-1][0] - 10.0]
+        assert abs(min(last) - 4.0) < 0.5 and abs(max(last) - 4.0) < 0.5, (min(last), max(last))
+
+        gs.land()
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "landing")
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.statustexts.clear()
+        gs.wait_until(lambda: any(s.startswith("takeoff complete") for s in gs.statustexts), 30.0, "the take-off")
+        gs.wait_sim_time(2.0)
+        x0, y0, _ = gs.position()
+        gs.land()
+        off: list[float] = []
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "landing",
+                      lambda: off.append(math.hypot(gs.position()[0] - x0, gs.position()[1] - y0)))
+        assert max(off) < 1.0 and off[-1] < 0.5, (max(off), off[-1])
+        assert sil.alive()

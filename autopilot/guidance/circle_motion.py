@@ -8,7 +8,11 @@ loiter is a circle, every "hold" here is a circle:
   radius (guidance.orbit_radius_m), front facing the centre. Entered on request, after a take-off
   (take-off = climb, then into the orbit), and wherever another airframe would hold. It starts
   with SETTLE_S of position hold at the point (the body spins there, at its natural rate) so that
-  the circle starts with the spin settled, then the circle about that point.
+  the circle starts with the spin settled, then the circle about that point. A circle asked for
+  meanwhile (DO_ORBIT, AUTO.LAND, AUTO.RTL) is accepted at once and flown when the settle ends, as
+  a change of the settle's circle on the tick after it started (the path the controller flies
+  from any circle): started from the hold itself, a 4 m orbit swung out 65 m before it closed and
+  a landing touched down 2 m off its point (take-off at 3 m, the request 2 s into the settle).
 * MAV_CMD_DO_ORBIT: starts or changes the circle (centre, altitude, radius); the controller moves
   every change C3. The revolution rate is not the user's: it is the body's spin, set by the
   physics (CircleEquilibrium), so the direction is fixed (a radius of the other sign is refused)
@@ -66,6 +70,9 @@ class CircleMotion:
         self.phase = "idle"  # settle, circle, return, land
         self.goal: CircleGoal | None = None
         self._settle_until = 0.0
+        self._after_settle = "circle"  # the phase the settle ends in (a circle asked for meanwhile: its own)
+        self._settle_goal: CircleGoal | None = None  # the circle the settle prepares (its point, default radius)
+        self._then: CircleGoal | None = None  # asked for during the settle: flown as a change of that circle
         self._angle_to_fly = math.inf
         self._angle_flown = 0.0
         self._last_t = 0.0
@@ -85,15 +92,18 @@ class CircleMotion:
         """ORBIT (and every hold): hold here while the spin settles, then circle about this point."""
         if not self.commander.status.flying:
             return DENIED, "orbit refused: not flying (take off first)"
-        if self.phase in ("circle", "settle") and self.commander.activity is self:
-            return ACCEPTED, ""  # already circling: keep the circle
+        circling = self.phase == "circle" or (self.phase == "settle" and self._after_settle == "circle")
+        if circling and self.commander.activity is self:
+            return ACCEPTED, ""  # already circling (or about to): keep the circle
         x, y, z = self.nav.pos_ref.pos
         if self.commander.status.mode == FlightMode.AUTO_TAKEOFF and self.nav.position_goal.pos_ned is not None:
             x, y, z = self.nav.position_goal.pos_ned  # a take-off ends at its altitude, not short of it
         self.nav.circle = None
         self.nav.set_position_goal(PositionGoal((x, y, z), None, None, None, None))
-        self.goal = self._goal((x, y, z), self.default_radius, True)
+        self.goal = self._settle_goal = self._goal((x, y, z), self.default_radius, True)
         self.phase = "settle"
+        self._after_settle = "circle"
+        self._then = None
         self._settle_until = t + SETTLE_S
         self._angle_to_fly = math.inf
         self.commander.activity = self
@@ -111,10 +121,10 @@ class CircleMotion:
             return DENIED, "RTL refused: not flying"
         here = self._current_centre(state)
         z = min(here[2], -self.rtl_min_altitude)
-        self._start((0.0, 0.0, z), self.default_radius, True)
-        self.phase = "return"
-        # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that
-        self._return_after = t + max(3.0, 2.2 * math.dist(here, (0.0, 0.0, z)) / 0.3)
+        # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that (and after
+        # the settle, where the circle waits for it)
+        self._return_after = self._starts_at(t) + max(3.0, 2.2 * math.dist(here, (0.0, 0.0, z)) / 0.3)
+        self._start((0.0, 0.0, z), self.default_radius, True, "return")
         self.commander.activity = self
         self.notify(6, f"returning home on a circle at {-z:.1f} m")
         return ACCEPTED, ""
@@ -143,11 +153,10 @@ class CircleMotion:
         here = self._current_centre(state)
         centre = (here[0] if centre_ne is None else centre_ne[0], here[1] if centre_ne is None else centre_ne[1],
                   here[2] if z is None else z)
-        self._start(centre, r, yaw_behaviour == ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER)
-        self.phase = "circle"
         self._angle_to_fly = angle_rad
         self._angle_flown = 0.0
-        self._last_t = t
+        self._last_t = self._starts_at(t)
+        self._start(centre, r, yaw_behaviour == ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER, "circle")
         self.commander.activity = self
         speed = abs(rate) * r
         if math.isfinite(velocity) and velocity != 0.0 and abs(abs(velocity) - speed) > 0.2 * speed:
@@ -157,20 +166,32 @@ class CircleMotion:
     # --- pieces ---------------------------------------------------------------------------------
 
     def _current_centre(self, state: VehicleState) -> Vec3:
-        """Where a new circle is centred by default: the current circle's centre, else the vehicle."""
+        """Where a new circle is centred by default: the current circle's centre, the point held while
+        the spin settles, else the vehicle."""
         if self.nav.circle is not None:
             return self.nav.circle.centre_ned
+        if self.phase == "settle" and self.goal is not None:
+            return self.goal.centre_ned
         return state.pos_ned
 
-    def _start(self, centre: Vec3, radius: float, face_centre: bool) -> None:
+    def _start(self, centre: Vec3, radius: float, face_centre: bool, phase: str) -> None:
+        """Fly this circle in this phase: now, or when the spin has settled (update)."""
         self.goal = self._goal(centre, radius, face_centre)
-        self.nav.circle = self.goal
+        if self.phase == "settle":
+            self._after_settle = phase
+        else:
+            self.nav.circle = self.goal
+            self.phase = phase
+
+    def _starts_at(self, t: float) -> float:
+        """When a circle asked for at t starts: now, or at the end of the settle."""
+        return max(t, self._settle_until) if self.phase == "settle" else t
 
     def begin_land(self, state: VehicleState) -> None:
         cx, cy, _ = self._current_centre(state)
-        face = self.nav.circle.face_centre if self.nav.circle is not None else False
-        self._start((cx, cy, self.rest_z + LAND_BELOW_REST_M), LAND_RADIUS_M, face)
-        self.phase = "land"
+        # (the settle's circle faces its centre)
+        face = self.nav.circle.face_centre if self.nav.circle is not None else self.phase == "settle"
+        self._start((cx, cy, self.rest_z + LAND_BELOW_REST_M), LAND_RADIUS_M, face, "land")
         self.commander.landing = True
         self.notify(6, "landing on a shrinking circle")
 
@@ -180,14 +201,25 @@ class CircleMotion:
         if not self.commander.status.armed:
             self.phase = "idle"
             self.nav.circle = None
+            self._then = None
             if self.commander.activity is self:
                 self.commander.activity = None
             return
         if self.phase == "settle" and t >= self._settle_until and self.goal is not None:
-            self.nav.circle = self.goal
-            self.phase = "circle"
+            # the settle's own circle first, the start the controller flies from a hold; one asked for
+            # meanwhile follows as a change of it (started from the hold itself, it went astray)
+            first = self._settle_goal if self._settle_goal is not None else self.goal
+            self.nav.circle = first
+            self._then = self.goal if self.goal != first else None
+            self.phase = self._after_settle
             self._last_t = t
-        elif self.phase == "circle" and math.isfinite(self._angle_to_fly) and self.goal is not None:
+            return
+        if self._then is not None:  # the tick after: a change of the circle now flying
+            if self.nav.circle is self._settle_goal:  # (unless something else took over meanwhile)
+                self.nav.circle = self._then
+            self._then = None
+            return
+        if self.phase == "circle" and math.isfinite(self._angle_to_fly) and self.goal is not None:
             dt = max(0.0, t - self._last_t)
             self._last_t = t
             self._angle_flown += abs(self.goal.rate_rad_s) * dt
