@@ -150,11 +150,12 @@ def test_circle_rtl_and_refusals_on_the_ground(airframe):
 
 
 @pytest.mark.parametrize("airframe", CIRCLE_AIRFRAMES)
-def test_a_circle_asked_for_while_the_spin_settles_is_flown_from_the_settled_circle(airframe):
+def test_a_circle_asked_for_in_the_climb_or_while_the_spin_settles_is_flown_from_the_settled_circle(airframe):
     """After a take-off the vehicle holds while its spin settles (guidance/circle_motion.py: SETTLE_S), then
     circles. A DO_ORBIT (as MAVSDK sends it: here, relative altitude, 4 m) or a LAND 2 s into that settle
     is accepted at once and flown from the settled circle: started from the hold itself, the 4 m orbit
-    swung out 65 m before it closed, and the landing touched down 2 m off its point."""
+    swung out 65 m before it closed, and the landing touched down 2 m off its point. A DO_ORBIT or an RTL
+    during the climb settles at the climb's end first."""
     with SilSession(speed="max", seed=9, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.wait_heartbeat()
         gs.arm()
@@ -185,4 +186,29 @@ def test_a_circle_asked_for_while_the_spin_settles_is_flown_from_the_settled_cir
         gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "landing",
                       lambda: off.append(math.hypot(gs.position()[0] - x0, gs.position()[1] - y0)))
         assert max(off) < 1.0 and off[-1] < 0.5, (max(off), off[-1])
+
+        # during the take-off's climb: the settle at its end first, then the orbit (from the climb itself a
+        # 4 m orbit dropped to the ground 14 m away), and an RTL lands home (it crashed)
+        x0, y0, _ = gs.position()  # the take-off point: the orbit's centre
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.wait_sim_time(1.0)
+        assert gs.command(ml.MAV_CMD_DO_ORBIT, 2.0, NAN, 0, 0, NAN, NAN, NAN) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: gs.px4_mode == ORBIT, 3.0, "ORBIT in HEARTBEAT")
+        ring.clear()
+        gs.wait_sim_time(35.0, lambda: ring.append((gs.t, math.hypot(gs.position()[0] - x0, gs.position()[1] - y0))))
+        assert max(d for _, d in ring) < 2.5, max(ring, key=lambda r: r[1])
+        last = [d for t, d in ring if t >= ring[-1][0] - 10.0]
+        assert abs(min(last) - 2.0) < 0.3 and abs(max(last) - 2.0) < 0.3, (min(last), max(last))
+        assert abs(gs.position()[2] + 3.0) < 0.2  # at the take-off's altitude
+        gs.land()
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "landing")
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.wait_sim_time(1.0)
+        gs.statustexts.clear()
+        assert gs.command(ml.MAV_CMD_NAV_RETURN_TO_LAUNCH) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "RTL")
+        assert "landed: disarmed" in gs.statustexts and not [s for s in gs.statustexts if "crash" in s]
+        assert math.hypot(gs.position()[0], gs.position()[1]) < 0.5
         assert sil.alive()

@@ -13,6 +13,9 @@ loiter is a circle, every "hold" here is a circle:
   a change of the settle's circle on the tick after it started (the path the controller flies
   from any circle): started from the hold itself, a 4 m orbit swung out 65 m before it closed and
   a landing touched down 2 m off its point (take-off at 3 m, the request 2 s into the settle).
+  A DO_ORBIT or AUTO.RTL during the take-off's climb begins that settle at the climb's end (from
+  the climb, a 4 m orbit dropped to the ground 14 m away, an RTL crashed); a landing from the climb
+  descends at once (it flew within 0.35 m).
 * MAV_CMD_DO_ORBIT: starts or changes the circle (centre, altitude, radius); the controller moves
   every change C3. The revolution rate is not the user's: it is the body's spin, set by the
   physics (CircleEquilibrium), so the direction is fixed (a radius of the other sign is refused)
@@ -95,17 +98,7 @@ class CircleMotion:
         circling = self.phase == "circle" or (self.phase == "settle" and self._after_settle == "circle")
         if circling and self.commander.activity is self:
             return ACCEPTED, ""  # already circling (or about to): keep the circle
-        x, y, z = self.nav.pos_ref.pos
-        if self.commander.status.mode == FlightMode.AUTO_TAKEOFF and self.nav.position_goal.pos_ned is not None:
-            x, y, z = self.nav.position_goal.pos_ned  # a take-off ends at its altitude, not short of it
-        self.nav.circle = None
-        self.nav.set_position_goal(PositionGoal((x, y, z), None, None, None, None))
-        self.goal = self._settle_goal = self._goal((x, y, z), self.default_radius, True)
-        self.phase = "settle"
-        self._after_settle = "circle"
-        self._then = None
-        self._settle_until = t + SETTLE_S
-        self._angle_to_fly = math.inf
+        self._begin_settle(t)
         self.commander.activity = self
         return ACCEPTED, ""
 
@@ -119,12 +112,14 @@ class CircleMotion:
     def enter_rtl(self, state: VehicleState, t: float) -> tuple[int, str]:
         if not self.commander.status.flying:
             return DENIED, "RTL refused: not flying"
+        if self.nav.circle is None and self.phase != "settle":
+            self._begin_settle(t)  # from the take-off's climb: the settle at its end first
         here = self._current_centre(state)
         z = min(here[2], -self.rtl_min_altitude)
+        self._start((0.0, 0.0, z), self.default_radius, True, "return")
         # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that (and after
         # the settle, where the circle waits for it)
         self._return_after = self._starts_at(t) + max(3.0, 2.2 * math.dist(here, (0.0, 0.0, z)) / 0.3)
-        self._start((0.0, 0.0, z), self.default_radius, True, "return")
         self.commander.activity = self
         self.notify(6, f"returning home on a circle at {-z:.1f} m")
         return ACCEPTED, ""
@@ -150,7 +145,11 @@ class CircleMotion:
             rate = self.rate_of(r)
         except ValueError:
             return DENIED, f"orbit refused: no steady circle of radius {r:g} m"
+        if self.nav.circle is None and self.phase != "settle":
+            self._begin_settle(t)  # from the take-off's climb: the settle at its end first (its altitude)
         here = self._current_centre(state)
+        if self.phase == "land":  # the altitude it is at, not the landing circle's aim below the ground
+            here = (here[0], here[1], state.pos_ned[2])
         centre = (here[0] if centre_ne is None else centre_ne[0], here[1] if centre_ne is None else centre_ne[1],
                   here[2] if z is None else z)
         self._angle_to_fly = angle_rad
@@ -158,6 +157,10 @@ class CircleMotion:
         self._last_t = self._starts_at(t)
         self._start(centre, r, yaw_behaviour == ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER, "circle")
         self.commander.activity = self
+        # ORBIT from here on, as PX4's DO_ORBIT switches to its orbit mode: a take-off, an RTL or a landing
+        # in progress ends (the take-off's end would otherwise begin its own settle over this circle)
+        self.commander.status.mode = FlightMode.ORBIT
+        self.commander.landing = False
         speed = abs(rate) * r
         if math.isfinite(velocity) and velocity != 0.0 and abs(abs(velocity) - speed) > 0.2 * speed:
             self.notify(6, f"orbit speed is the spin's here: {speed:.2f} m/s")
@@ -173,6 +176,21 @@ class CircleMotion:
         if self.phase == "settle" and self.goal is not None:
             return self.goal.centre_ned
         return state.pos_ned
+
+    def _begin_settle(self, t: float) -> None:
+        """Hold at the reference (a take-off: at its altitude, not short of it) while the spin settles;
+        then the default circle about that point (update)."""
+        x, y, z = self.nav.pos_ref.pos
+        if self.commander.status.mode == FlightMode.AUTO_TAKEOFF and self.nav.position_goal.pos_ned is not None:
+            x, y, z = self.nav.position_goal.pos_ned
+        self.nav.circle = None
+        self.nav.set_position_goal(PositionGoal((x, y, z), None, None, None, None))
+        self.goal = self._settle_goal = self._goal((x, y, z), self.default_radius, True)
+        self.phase = "settle"
+        self._after_settle = "circle"
+        self._then = None
+        self._settle_until = t + SETTLE_S
+        self._angle_to_fly = math.inf
 
     def _start(self, centre: Vec3, radius: float, face_centre: bool, phase: str) -> None:
         """Fly this circle in this phase: now, or when the spin has settled (update)."""
@@ -206,6 +224,7 @@ class CircleMotion:
                 self.commander.activity = None
             return
         if self.phase == "settle" and t >= self._settle_until and self.goal is not None:
+            self.nav.set_vertical_speed_limit(None)  # a take-off's climb rate, if the settle began in its climb
             # the settle's own circle first, the start the controller flies from a hold; one asked for
             # meanwhile follows as a change of it (started from the hold itself, it went astray)
             first = self._settle_goal if self._settle_goal is not None else self.goal
