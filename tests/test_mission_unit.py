@@ -18,6 +18,7 @@ from autopilot.geo import global_to_local, local_to_global
 from autopilot.guidance.orbit import OrbitPath
 from autopilot.mission.items import WireItem
 from autopilot.mission.plan import (
+    HomeItem,
     ItemRejected,
     Land,
     OrbitStep,
@@ -26,8 +27,10 @@ from autopilot.mission.plan import (
     Takeoff,
     Waypoint,
     parse_item,
+    parse_upload_item,
 )
 from autopilot.mission.protocol import MAX_RETRIES, REQUEST_TIMEOUT_S
+from autopilot.modes import FlightMode
 from gcs_tools.mission_cli import to_plan
 from gcs_tools.mission_file import MissionFileError, parse_plan, parse_yaml
 from mavlink_dialect import mavlink as ml
@@ -182,6 +185,48 @@ def test_mission_current_goes_out_on_change(vehicle):
     feed(ml.MAVLink_mission_set_current_message(1, 1, 2))
     ap.tick(9000)
     assert link.take("MISSION_CURRENT")[-1].seq == 2
+
+
+def test_ardupilot_home_item_is_told_apart_from_a_first_waypoint():
+    """Item 0 as ArduPilot's ground stations write it (a NAV_WAYPOINT at absolute altitude at home, here at
+    another site's altitude) is home, not a waypoint; as PX4's write a first item (relative altitude), or
+    anywhere but item 0, or 1 km off home, it is flown."""
+    lat, lon = HOME[0], HOME[1]
+    home = item(ml.MAV_CMD_NAV_WAYPOINT, ml.MAV_FRAME_GLOBAL, x=lat, y=lon, z=488.0)
+    assert parse_upload_item(home, LIMITS) == HomeItem()
+    assert parse_upload_item(home._replace(frame=ml.MAV_FRAME_GLOBAL_INT), LIMITS) == HomeItem()
+    # on the airframe that cannot hover, where waypoints are refused, home is not one
+    assert parse_upload_item(home, LIMITS._replace(no_hover_reason="no hover")) == HomeItem()
+    for flown in (home._replace(seq=1), home._replace(frame=ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, z=4.0),
+                  home._replace(x=lat + math.degrees(1000.0 / 6378137.0))):
+        assert isinstance(parse_upload_item(flown, LIMITS), Waypoint)
+
+
+def test_a_mavproxy_mission_starts_on_the_ground_and_downloads_as_uploaded(vehicle):
+    """MAVProxy's wp load: item 0 home, then the take-off. AUTO is accepted on the ground (the take-off is
+    its first item to fly: with home taken as a waypoint it was refused, "needs takeoff first"), and a
+    download gives back the three items, home included."""
+    ap, link, feed = vehicle
+    sent = [ml.MAVLink_mission_item_int_message(1, 1, 0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_WAYPOINT, 1, 1, 0, 0,
+                                                0, 0, 473977420, 85455940, 488.0, 0),
+            ml.MAVLink_mission_item_int_message(1, 1, 1, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT, ml.MAV_CMD_NAV_TAKEOFF, 0,
+                                                1, 0, 0, 0, NAN, 0, 0, 3.0, 0),
+            ml.MAVLink_mission_item_int_message(1, 1, 2, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT, ml.MAV_CMD_NAV_WAYPOINT,
+                                                0, 1, 0, 0, 0, NAN, 473977600, 85455940, 4.0, 0)]
+    feed(ml.MAVLink_mission_count_message(1, 1, len(sent), 0))
+    for m in sent:
+        feed(m)
+    assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_ACCEPTED
+    assert isinstance(ap.mission.store.steps[0], HomeItem) and not ap.commander.status.flying
+    assert ap.commander.set_mode(FlightMode.AUTO_MISSION, ap.t)[0] == ml.MAV_RESULT_ACCEPTED
+    feed(ml.MAVLink_mission_request_list_message(1, 1, 0))
+    assert link.take("MISSION_COUNT")[0].count == 3
+    got = []
+    for seq in range(3):
+        feed(ml.MAVLink_mission_request_int_message(1, 1, seq, 0))
+        got += link.take("MISSION_ITEM_INT")
+    assert [(g.seq, g.frame, g.command, g.x, g.y, g.z) for g in got] == [
+        (m.seq, m.frame, m.command, m.x, m.y, m.z) for m in sent]
 
 
 # --- mission files -----------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from autopilot.mission.legs import Speeds, fly_to, follow_orbit, horizontal_dist
 from autopilot.mission.plan import (
     NAV_STEPS,
     ChangeSpeed,
+    HomeItem,
     Land,
     LoiterTime,
     OrbitStep,
@@ -108,7 +109,7 @@ class MissionExecutor:
             if self.running == store.current and self._landing_started():
                 self._finish(t)  # touched down and disarmed: the LAND / RTL item is done
             return
-        if not st.flying and not isinstance(store.steps[store.current], Takeoff | ChangeSpeed | SetAttitude):
+        if not st.flying and not isinstance(store.steps[store.current], Takeoff | ChangeSpeed | SetAttitude | HomeItem):
             if not self._warned_ground:
                 self._warned_ground = True
                 self.notify(4, f"mission: on ground, item {store.current} is no takeoff")
@@ -127,7 +128,8 @@ class MissionExecutor:
         store = self.store
         seq = store.current
         last_step = store.steps[seq]
-        self.reached(seq)
+        if not isinstance(last_step, HomeItem):  # passed over, not reached (ArduPilot reports from item 1)
+            self.reached(seq)
         store.advance()
         if not store.complete:
             return False

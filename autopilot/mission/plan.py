@@ -28,6 +28,7 @@ MIN_ORBIT_RADIUS_M = 0.5
 MAX_ORBIT_RADIUS_M = 1000.0
 DEFAULT_ORBIT_RADIUS_M = 2.0
 DEFAULT_ORBIT_SPEED_M_S = 1.0
+ARDUPILOT_HOME_RADIUS_M = 100.0  # an item 0 waypoint at absolute altitude this near home: ArduPilot's home item
 
 
 class ItemRejected(ValueError):
@@ -102,7 +103,13 @@ class SetAttitude(NamedTuple):
     yaw: float | None
 
 
-Step = Waypoint | Takeoff | Land | LoiterTime | ReturnHome | ChangeSpeed | OrbitStep | SetAttitude
+class HomeItem(NamedTuple):
+    """Item 0 as ArduPilot and its ground stations write it (MAVProxy's wp load and wp save, Mission Planner):
+    the home location, a NAV_WAYPOINT at absolute altitude, never flown (ArduPilot starts at item 1). Kept in
+    the stored mission, so that a download gives the upload back; the executor passes over it."""
+
+
+Step = Waypoint | Takeoff | Land | LoiterTime | ReturnHome | ChangeSpeed | OrbitStep | SetAttitude | HomeItem
 NAV_STEPS = (Waypoint, Takeoff, Land, LoiterTime, ReturnHome, OrbitStep)
 Parser = Callable[[WireItem, PlanLimits], Step]
 PARSERS: dict[int, Parser] = {}
@@ -114,6 +121,28 @@ def parser(cmd: int) -> Callable[[Parser], Parser]:
         return fn
 
     return deco
+
+
+def is_ardupilot_home(item: WireItem, limits: PlanLimits) -> bool:
+    """Item 0, a NAV_WAYPOINT at absolute altitude within ARDUPILOT_HOME_RADIUS_M of home: ArduPilot's home
+    item. (A PX4 ground station's first item is the first one to fly: QGC and MAVSDK write it at a height
+    above home; flown here, MAVProxy's home item sent the vehicle to the ground at home, or, written at
+    another site's altitude, hundreds of metres up.)"""
+    if item.seq != 0 or item.command != ml.MAV_CMD_NAV_WAYPOINT:
+        return False
+    if item.frame not in (ml.MAV_FRAME_GLOBAL, ml.MAV_FRAME_GLOBAL_INT):
+        return False
+    if not (_finite(item.x) and _finite(item.y) and -90.0 <= item.x <= 90.0 and -180.0 <= item.y <= 180.0):
+        return False
+    north, east, _ = global_to_local(limits.home, item.x, item.y, limits.home[2])
+    return math.hypot(north, east) <= ARDUPILOT_HOME_RADIUS_M
+
+
+def parse_upload_item(item: WireItem, limits: PlanLimits) -> Step:
+    """An item of a mission upload: ArduPilot's home item, or parse_item's step."""
+    if is_ardupilot_home(item, limits):
+        return HomeItem()
+    return parse_item(item, limits)
 
 
 def parse_item(item: WireItem, limits: PlanLimits) -> Step:

@@ -15,7 +15,7 @@ from autopilot.commander import ACCEPTED, DENIED
 from autopilot.mission import commands, handlers, telemetry  # noqa: F401  (fill the registries)
 from autopilot.mission.executor import MissionExecutor
 from autopilot.mission.items import WireItem
-from autopilot.mission.plan import PlanLimits, Step, parse_item
+from autopilot.mission.plan import PlanLimits, Step, parse_upload_item
 from autopilot.mission.protocol import MissionProtocol
 from autopilot.mission.rtl import ReturnToLaunch
 from autopilot.mission.store import MissionStore
@@ -55,7 +55,7 @@ class MissionService:
                           caps.no_hover_reason, caps.independent_attitude)
 
     def validate(self, item: WireItem) -> Step:
-        return parse_item(item, self.limits)
+        return parse_upload_item(item, self.limits)
 
     def enter_rtl(self, state: VehicleState, t: float) -> tuple[int, str]:
         commander = self.ap.commander
