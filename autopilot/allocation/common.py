@@ -53,20 +53,20 @@ def rows_times(rows: list[Row6], u: Sequence[float]) -> list[float]:
 def largest_miss(achieved: Sequence[float], u: Sequence[float]) -> float:
     """max |achieved_a - u_a| over a wrench's six axes (compiled: comparisons of floats, not max over map
     objects; the first of equals kept, as max does)."""
-    m = 0.0
-    for k in range(6):
+    m = abs(achieved[0] - u[0])
+    for k in range(1, 6):
         d = abs(achieved[k] - u[k])
-        if k == 0 or d > m:
+        if d > m:
             m = d
     return m
 
 
 def largest_magnitude(u: Sequence[float]) -> float:
     """max |u_a| over a wrench's six axes."""
-    m = 0.0
-    for k in range(6):
+    m = abs(u[0])
+    for k in range(1, 6):
         d = abs(u[k])
-        if k == 0 or d > m:
+        if d > m:
             m = d
     return m
 

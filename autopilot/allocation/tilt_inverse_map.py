@@ -180,9 +180,8 @@ class TiltInverseMapAllocator(HealthAware):
         if not inside:
             parts, duals, _ = plan.solver.solve(u, radii, duals)
             v = [x for part in parts for x in part]
-        if plan.free_arms:
-            rho = [v[2 * i] for i in range(n)] + [v[2 * i + 1] for i in range(n)]
-            return rho, inside, duals
+        if plan.free_arms:  # v is (rho_t, rho_v) of each arm in turn: every rho_t, then every rho_v
+            return v[0::2] + v[1::2], inside, duals
         rho = [0.0] * (2 * n)
         for i, s, o, a_s in zip(plan.live, plan.sets, plan.offsets, plan.stuck, strict=True):
             if s.kind == SECTOR:

@@ -75,7 +75,6 @@ class CircleMotion:
         self._settle_until = 0.0
         self._after_settle = "circle"  # the phase the settle ends in (a circle asked for meanwhile: its own)
         self._settle_goal: CircleGoal | None = None  # the circle the settle prepares (its point, default radius)
-        self._then: CircleGoal | None = None  # asked for during the settle: flown as a change of that circle
         self._angle_to_fly = math.inf
         self._angle_flown = 0.0
         self._last_t = 0.0
@@ -112,8 +111,7 @@ class CircleMotion:
     def enter_rtl(self, state: VehicleState, t: float) -> tuple[int, str]:
         if not self.commander.status.flying:
             return DENIED, "RTL refused: not flying"
-        if self.nav.circle is None and self.phase != "settle":
-            self._begin_settle(t)  # from the take-off's climb: the settle at its end first
+        self._settle_if_climbing(t)
         here = self._current_centre(state)
         z = min(here[2], -self.rtl_min_altitude)
         self._start((0.0, 0.0, z), self.default_radius, True, "return")
@@ -145,8 +143,7 @@ class CircleMotion:
             rate = self.rate_of(r)
         except ValueError:
             return DENIED, f"orbit refused: no steady circle of radius {r:g} m"
-        if self.nav.circle is None and self.phase != "settle":
-            self._begin_settle(t)  # from the take-off's climb: the settle at its end first (its altitude)
+        self._settle_if_climbing(t)
         here = self._current_centre(state)
         if self.phase == "land":  # the altitude it is at, not the landing circle's aim below the ground
             here = (here[0], here[1], state.pos_ned[2])
@@ -188,9 +185,13 @@ class CircleMotion:
         self.goal = self._settle_goal = self._goal((x, y, z), self.default_radius, True)
         self.phase = "settle"
         self._after_settle = "circle"
-        self._then = None
         self._settle_until = t + SETTLE_S
         self._angle_to_fly = math.inf
+
+    def _settle_if_climbing(self, t: float) -> None:
+        """No circle and no settle yet (the take-off's climb): begin the settle, at the climb's end."""
+        if self.nav.circle is None and self.phase != "settle":
+            self._begin_settle(t)
 
     def _start(self, centre: Vec3, radius: float, face_centre: bool, phase: str) -> None:
         """Fly this circle in this phase: now, or when the spin has settled (update)."""
@@ -219,24 +220,19 @@ class CircleMotion:
         if not self.commander.status.armed:
             self.phase = "idle"
             self.nav.circle = None
-            self._then = None
             if self.commander.activity is self:
                 self.commander.activity = None
             return
         if self.phase == "settle" and t >= self._settle_until and self.goal is not None:
             self.nav.set_vertical_speed_limit(None)  # a take-off's climb rate, if the settle began in its climb
             # the settle's own circle first, the start the controller flies from a hold; one asked for
-            # meanwhile follows as a change of it (started from the hold itself, it went astray)
-            first = self._settle_goal if self._settle_goal is not None else self.goal
-            self.nav.circle = first
-            self._then = self.goal if self.goal != first else None
+            # meanwhile (self.goal) follows on the next tick as a change of it (from the hold, it went astray)
+            self.nav.circle = self._settle_goal if self._settle_goal is not None else self.goal
             self.phase = self._after_settle
             self._last_t = t
             return
-        if self._then is not None:  # the tick after: a change of the circle now flying
-            if self.nav.circle is self._settle_goal:  # (unless something else took over meanwhile)
-                self.nav.circle = self._then
-            self._then = None
+        if self.nav.circle is self._settle_goal and self.goal is not self._settle_goal:
+            self.nav.circle = self.goal  # the tick after the settle: the circle asked for during it
             return
         if self.phase == "circle" and math.isfinite(self._angle_to_fly) and self.goal is not None:
             dt = max(0.0, t - self._last_t)
