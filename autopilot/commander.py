@@ -29,6 +29,8 @@ LANDED_SPEED_M_S = 0.15
 LANDED_HEIGHT_M = 0.15
 LANDED_CONFIRM_S = 0.5
 OBSERVER_MIN_HEIGHT_M = 0.3
+OFFBOARD_TAKEOFF_HEIGHT_M = 0.2  # PX4's take-off trigger in offboard (FlightTask::_checkTakeoff)
+OFFBOARD_TAKEOFF_SPEED_M_S = 0.3
 
 
 class Activity(Protocol):
@@ -216,8 +218,6 @@ class Commander:
         if mode == FlightMode.OFFBOARD:
             self.guided = guided
             self.nav.set_speed_limits(None)
-            if self.status.armed and not self.status.flying and not guided:
-                self.status.flying = True  # an offboard setpoint in the air is a take-off
         self.status.mode = mode
         return ACCEPTED, ""
 
@@ -298,6 +298,15 @@ class Commander:
         self.nav.set_attitude_goal(AttitudeGoal((0.0, 0.0, yaw)))
         self._landed_since = None
 
+    def _offboard_wants_takeoff(self, state: VehicleState) -> bool:
+        """PX4's take-off trigger (FlightTask::_checkTakeoff): a position setpoint more than 0.2 m above the
+        vehicle, or a velocity setpoint up faster than 0.3 m/s. Until then an offboard stream on the ground
+        keeps the motors stopped: a horizontal or a zero setpoint does not slide the vehicle over the ground."""
+        goal = self.nav.position_goal
+        if goal.pos_ned is not None and goal.pos_ned[2] < state.pos_ned[2] - OFFBOARD_TAKEOFF_HEIGHT_M:
+            return True
+        return goal.vel_ned is not None and goal.vel_ned[2] < -OFFBOARD_TAKEOFF_SPEED_M_S
+
     def _climb_done(self, state: VehicleState) -> bool:
         return abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3
 
@@ -312,8 +321,8 @@ class Commander:
         self.estimator_failsafe.update(t, state)  # GPS or position estimate lost: hold, land
         if not st.armed:
             return
-        if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided:
-            st.flying = True  # armed in offboard: the setpoint stream flies the take-off
+        if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided and self._offboard_wants_takeoff(state):
+            st.flying = True  # armed in offboard on the ground: a setpoint above it flies the take-off
         if st.mode == FlightMode.AUTO_TAKEOFF:
             if self._climb_done(state):
                 self.nav.set_vertical_speed_limit(None)

@@ -67,8 +67,10 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
             mp.expect(r"Received (\d+) parameters", timeout=60)  # after FTP was refused
             assert int(mp.match.group(1)) == param_count
 
-            mp.sendline("param set MPC_LAND_SPEED 0.6")  # MAVProxy prints nothing when a set succeeds:
-            gs.wait_until(lambda: param_get(gs, "MPC_LAND_SPEED") == real32(0.6), 10.0, "the set")  # ask the vehicle
+            mp.sendline("param set MPC_LAND_SPEED 0.6")  # MAVProxy prints nothing when a set succeeds: ask the
+            # vehicle (MAVProxy's idle task sends the set, again 1 s of wall time later: 40 s of vehicle time at
+            # --speed 4 leaves a loaded machine room for its retries)
+            gs.wait_until(lambda: param_get(gs, "MPC_LAND_SPEED") == real32(0.6), 40.0, "the set")
             mp.sendline("param fetch MPC_LAND_SPEED")  # and MAVProxy reads the new value back
             mp.expect(r"MPC_LAND_SPEED = 0\.6")
 

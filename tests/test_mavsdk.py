@@ -10,7 +10,10 @@ that is 5 Hz of sim time, well inside the autopilot's 1 s offboard-loss timeout 
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
+from typing import Any
 
 import mavsdk  # a dev dependency: CI must fail, not skip, when it is missing
 import pytest
@@ -18,6 +21,7 @@ from airframe_sets import HOVER_AIRFRAMES
 from mavsdk.plugins.action import Action
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw
+from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import Telemetry
 
 from autopilot.geo import local_to_global
@@ -29,6 +33,7 @@ HOME = (47.397742, 8.545594, 0.0)  # the autopilot's default home
 SPEED = "4"
 OFFBOARD_POINTS = [(1.0, 0.0, -2.5), (1.0, 1.5, -3.0), (0.0, 1.5, -2.5)]
 MISSION_POINTS = [(2.0, 0.0, -3.0), (2.0, 2.0, -3.0), (0.0, 2.0, -3.5), (-1.0, 1.0, -3.0), (0.0, 0.0, -3.0)]
+FROM_THE_GROUND = [(3.0, 0.0, -3.0), (3.0, 5.0, -3.0)]  # waypoints only: no take-off item
 
 
 def mission_item(ned: tuple[float, float, float]) -> MissionItem:
@@ -58,60 +63,119 @@ def assert_telemetry_matches_truth(gs: GroundStation, tel: Telemetry) -> None:
     assert tel.in_air() == (gs.landed_state != ml.MAV_LANDED_STATE_ON_GROUND)
 
 
-@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
-def test_mavsdk_takeoff_offboard_mission_land(airframe):
+@contextlib.contextmanager
+def mavsdk_flight(airframe: str, seed: int, *plugin_types: type) -> Iterator[tuple[Any, GroundStation, list[Any]]]:
+    """tri-sil with a pymavlink GroundStation (the truth, the clock) and MAVSDK on its own port: the session,
+    the station and one plugin of each type on MAVSDK's autopilot; the plugins and MAVSDK destroyed after."""
     port = free_udp_port()
     extra = ["--mavlink", f"udpout:127.0.0.1:{port}"]
-    with SilSession(speed=SPEED, seed=21, airframe=airframe, extra_args=extra) as (sil, gs):
+    with SilSession(speed=SPEED, seed=seed, airframe=airframe, extra_args=extra) as (sil, gs):
         gs.wait_heartbeat()
         sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
-        plugins: list = []
+        plugins: list[Any] = []
         try:
             assert sdk.add_any_connection(f"udpin://0.0.0.0:{port}") == mavsdk.ConnectionResult.SUCCESS
             system = sdk.first_autopilot(20.0)
             assert system is not None, "MAVSDK found no autopilot"
-            tel, action, offboard, mission = Telemetry(system), Action(system), Offboard(system), Mission(system)
-            plugins += [tel, action, offboard, mission]
-
-            gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok, 20.0,
-                          "MAVSDK health: global position and home ok")
-            assert tel.health().is_armable
-            assert not tel.in_air()
-
-            action.arm()
-            action.takeoff()  # NAV_TAKEOFF, altitude from MAVSDK's takeoff-altitude setting
-            gs.wait_until(lambda: tel.in_air() and gs.px4_mode == (4, 3) and abs(gs.position()[2] + 2.0) < 0.6, 30.0,
-                          "MAVSDK take-off to finish")
-            assert_telemetry_matches_truth(gs, tel)
-
-            offboard.set_position_ned(PositionNedYaw(*OFFBOARD_POINTS[0], 0.0))  # a setpoint before start
-            offboard.start()
-            for point in OFFBOARD_POINTS:
-                offboard.set_position_ned(PositionNedYaw(*point, 0.0))
-                gs.wait_until(lambda p=point: near(gs, p), 30.0, f"offboard point {point}")
-            gs.wait_until(lambda: gs.px4_mode == (6, 0), 3.0, "OFFBOARD in HEARTBEAT")
-            assert_telemetry_matches_truth(gs, tel)
-            offboard.stop()
-
-            mission.upload_mission(MissionPlan([mission_item(p) for p in MISSION_POINTS]))
-            progress: list[tuple[int, int]] = []
-            handle = mission.subscribe_mission_progress(lambda mp, _ud=None: progress.append((mp.current, mp.total)))
-            mission.start_mission()
-            gs.wait_until(mission.is_mission_finished, 120.0, "MAVSDK mission to finish")
-            gs.wait_sim_time(0.5)
-            mission.unsubscribe_mission_progress(handle)
-            assert near(gs, MISSION_POINTS[-1], 0.35)
-            seen = [c for c, _ in progress]
-            assert all(total == len(MISSION_POINTS) for _, total in progress)
-            assert seen == sorted(seen) and set(range(len(MISSION_POINTS) + 1)) <= set(seen), progress
-            gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "AUTO.LOITER after the last waypoint")
-            assert_telemetry_matches_truth(gs, tel)
-
-            action.land()
-            gs.wait_until(lambda: not tel.in_air() and not tel.armed(), 60.0, "landing and disarm")
-            assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND and not gs.armed
-            assert sil.alive()
+            plugins += [kind(system) for kind in plugin_types]
+            yield sil, gs, plugins
         finally:
             for plugin in plugins:
                 plugin.destroy()
             sdk.destroy()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_mavsdk_takeoff_offboard_mission_land(airframe):
+    with mavsdk_flight(airframe, 21, Telemetry, Action, Offboard, Mission) as (sil, gs, plugins):
+        tel, action, offboard, mission = plugins
+
+        gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok, 20.0,
+                      "MAVSDK health: global position and home ok")
+        assert tel.health().is_armable
+        assert not tel.in_air()
+
+        action.arm()
+        action.takeoff()  # NAV_TAKEOFF, altitude from MAVSDK's takeoff-altitude setting
+        gs.wait_until(lambda: tel.in_air() and gs.px4_mode == (4, 3) and abs(gs.position()[2] + 2.0) < 0.6, 30.0,
+                      "MAVSDK take-off to finish")
+        assert_telemetry_matches_truth(gs, tel)
+
+        offboard.set_position_ned(PositionNedYaw(*OFFBOARD_POINTS[0], 0.0))  # a setpoint before start
+        offboard.start()
+        for point in OFFBOARD_POINTS:
+            offboard.set_position_ned(PositionNedYaw(*point, 0.0))
+            gs.wait_until(lambda p=point: near(gs, p), 30.0, f"offboard point {point}")
+        gs.wait_until(lambda: gs.px4_mode == (6, 0), 3.0, "OFFBOARD in HEARTBEAT")
+        assert_telemetry_matches_truth(gs, tel)
+        offboard.stop()
+
+        mission.upload_mission(MissionPlan([mission_item(p) for p in MISSION_POINTS]))
+        progress: list[tuple[int, int]] = []
+        handle = mission.subscribe_mission_progress(lambda mp, _ud=None: progress.append((mp.current, mp.total)))
+        mission.start_mission()
+        gs.wait_until(mission.is_mission_finished, 120.0, "MAVSDK mission to finish")
+        gs.wait_sim_time(0.5)
+        mission.unsubscribe_mission_progress(handle)
+        assert near(gs, MISSION_POINTS[-1], 0.35)
+        seen = [c for c, _ in progress]
+        assert all(total == len(MISSION_POINTS) for _, total in progress)
+        assert seen == sorted(seen) and set(range(len(MISSION_POINTS) + 1)) <= set(seen), progress
+        gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "AUTO.LOITER after the last waypoint")
+        assert_telemetry_matches_truth(gs, tel)
+
+        action.land()
+        gs.wait_until(lambda: not tel.in_air() and not tel.armed(), 60.0, "landing and disarm")
+        assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND and not gs.armed
+        assert sil.alive()
+
+
+def horizontal_speed(gs: GroundStation) -> float:
+    m = gs.latest["LOCAL_POSITION_NED"]
+    return math.hypot(m.vx, m.vy)
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_mavsdk_mission_from_the_ground_speed_goto_heading_and_return_altitude(airframe):
+    """MAVSDK's own calls, as its examples use them on PX4: arm and start a mission of waypoints only (PX4
+    climbs on the spot to the first one's altitude: it was refused), set_current_speed on a leg (it was
+    refused outside GUIDED), goto_location with a heading (DO_REPOSITION's yaw is rad on the wire: it was
+    read as degrees), RTL_RETURN_ALT through the param plugin (no such parameter), then RTL."""
+    with mavsdk_flight(airframe, 22, Telemetry, Action, Mission, Param) as (sil, gs, plugins):
+        tel, action, mission, param = plugins
+        gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
+                      and tel.health().is_armable, 20.0, "MAVSDK health")
+        param.set_param_float("RTL_RETURN_ALT", 4.5)
+        assert param.get_param_float("RTL_RETURN_ALT") == pytest.approx(4.5)
+
+        mission.upload_mission(MissionPlan([mission_item(p) for p in FROM_THE_GROUND]))
+        action.arm()
+        x0, y0, _ = gs.position()
+        mission.start_mission()
+        drift: list[float] = []
+        gs.wait_until(lambda: gs.position()[2] < FROM_THE_GROUND[0][2] + 0.15, 30.0, "the climb before the mission",
+                      lambda: drift.append(math.hypot(gs.position()[0] - x0, gs.position()[1] - y0)))
+        assert len(drift) > 20 and max(drift) < 0.15, max(drift)  # straight up, not towards the item
+        gs.wait_until(lambda: mission.mission_progress().current == 1, 30.0, "the first waypoint")
+
+        action.set_current_speed(0.5)
+        gs.wait_sim_time(2.0)
+        speeds: list[float] = []
+        gs.wait_sim_time(2.0, lambda: speeds.append(horizontal_speed(gs)))
+        mean = sum(speeds) / max(len(speeds), 1)  # (the reference's leg speed; the tracking swings it +-0.1)
+        assert len(speeds) > 20 and abs(mean - 0.5) < 0.05 and max(speeds) < 0.65, (mean, max(speeds))
+        gs.wait_until(mission.is_mission_finished, 60.0, "MAVSDK mission to finish")
+        assert near(gs, FROM_THE_GROUND[-1], 0.35)
+
+        lat, lon, alt = local_to_global(HOME, (0.0, 3.0, -3.0))
+        action.goto_location(lat, lon, alt, 90.0)
+        gs.wait_until(lambda: near(gs, (0.0, 3.0, -3.0)) and abs(gs.attitude()[2] - math.pi / 2) < 0.03, 40.0,
+                      "goto_location to its point and heading")
+
+        action.return_to_launch()
+        heights: list[float] = []
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 90.0, "RTL",
+                      lambda: heights.append(-gs.position()[2]))
+        assert max(heights) > 4.3  # it climbed to RTL_RETURN_ALT before coming home
+        assert math.hypot(*gs.position()[:2]) < 0.4
+        assert sil.alive()

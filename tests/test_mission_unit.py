@@ -229,6 +229,23 @@ def test_a_mavproxy_mission_starts_on_the_ground_and_downloads_as_uploaded(vehic
         (m.seq, m.frame, m.command, m.x, m.y, m.z) for m in sent]
 
 
+def test_a_waypoint_mission_from_the_ground_takes_off_for_px4_stations_and_is_refused_ardupilot_style(vehicle):
+    """PX4's navigator climbs on the spot to the first waypoint's altitude (MAVSDK's and QGC's "arm, start
+    mission" with waypoints only): it was refused, "needs takeoff first". ArduCopter refuses AUTO on the
+    ground without a take-off item: a station speaking ArduPilot's modes keeps that answer."""
+    ap, link, feed = vehicle
+    feed(ml.MAVLink_mission_count_message(1, 1, 1, 0))
+    feed(wire_int(0))  # a waypoint 1 m north, 3 m up
+    assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_ACCEPTED
+    speaks_ardupilot = ap.commander.ardupilot_names
+    ap.commander.ardupilot_names = lambda: True
+    result, reason = ap.commander.set_mode(FlightMode.AUTO_MISSION, ap.t)
+    assert result == ml.MAV_RESULT_DENIED and "takeoff" in reason
+    ap.commander.ardupilot_names = speaks_ardupilot
+    assert ap.commander.set_mode(FlightMode.AUTO_MISSION, ap.t)[0] == ml.MAV_RESULT_ACCEPTED
+    # (flown in tests/test_mavsdk.py: the climb on the spot, then the item)
+
+
 # --- mission files -----------------------------------------------------------------------------
 
 def test_yaml_schema_and_errors():

@@ -9,7 +9,7 @@ import socket
 import pytest
 from airframe_sets import ALL_AIRFRAMES, HOVER_AIRFRAMES, NDOB_AIRFRAMES
 
-from gcs_tools.client import PX4_HOLD, GroundStation
+from gcs_tools.client import PX4_HOLD, PX4_OFFBOARD, GroundStation, SetpointStream
 from gcs_tools.flight import ensure_airborne, errors, goto, land
 from gcs_tools.recorder import FlightRecord
 from gcs_tools.sil_session import SilSession
@@ -57,6 +57,43 @@ def test_offboard_position_and_attitude_then_land(tmp_path, airframe):
         assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND and not gs.armed
         assert sil.alive()
     assert (tmp_path / "flight.tlog").stat().st_size > 10_000
+
+
+VELOCITY_ONLY = 0b1100_0000_0111 | 0b1_1100_0000  # SET_POSITION_TARGET type mask: position, acceleration, yaw ignored
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_offboard_on_the_ground_takes_off_only_when_a_setpoint_asks_up(airframe):
+    """MAVSDK's offboard examples: arm on the ground, start offboard with a setpoint, climb by velocity. As
+    PX4's take-off trigger (a setpoint 0.2 m above, or up faster than 0.3 m/s), a level one leaves the vehicle
+    on the ground: a 1 m/s north setpoint slid it 5 m over the ground, reported in the air."""
+    with SilSession(speed=SPEED, seed=5, airframe=airframe, estimator=TRUTH) as (sil, gs):
+        gs.wait_heartbeat()
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
+        gs.arm()
+        x0, y0, _ = gs.position()
+        velocity = [(1.0, 0.0, 0.0)]
+
+        def send(t: float) -> None:
+            gs.conn.mav.set_position_target_local_ned_send(gs.time_boot_ms, gs.target_system, gs.target_component,
+                                                           ml.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY, 0, 0, 0,
+                                                           *velocity[0], 0, 0, 0, 0, 0)
+
+        stream = SetpointStream(gs, send, 20.0)
+        gs.wait_sim_time(0.3, stream)
+        gs.enter_offboard(stream)
+        gs.wait_sim_time(3.0, stream)
+        assert gs.px4_mode == PX4_OFFBOARD and gs.armed
+        assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND
+        assert math.hypot(gs.position()[0] - x0, gs.position()[1] - y0) < 0.05
+        velocity[0] = (0.0, 0.0, -1.0)
+        gs.wait_until(lambda: gs.position()[2] < -2.0, 10.0, "the climb by velocity", stream)
+        assert gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
+        assert math.hypot(gs.position()[0] - x0, gs.position()[1] - y0) < 0.1
+        velocity[0] = (0.0, 0.0, 0.0)
+        gs.wait_sim_time(1.0, stream)
+        land(gs)
+        assert sil.alive()
 
 
 @pytest.mark.parametrize("airframe", NDOB_AIRFRAMES)

@@ -114,10 +114,15 @@ def test_mission_protocol_upload_download_clear_and_refusals(tmp_path, airframe)
             mission_client.upload(gs, [TAKEOFF, wp(20_000, 0, -3)])
         assert len(mission_client.download(gs)) == 2
 
-        # on the ground, a mission must start with a take-off
+        # on the ground without a take-off item: ArduCopter's AUTO refuses it, PX4's mission climbs on the
+        # spot first (once armed: tests/test_mavsdk.py flies it)
         mission_client.upload(gs, [wp(1, 0, -3)])
-        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 4, 4) == ml.MAV_RESULT_DENIED
-        assert any("takeoff" in s for s in gs.statustexts)
+        gs.statustexts.clear()
+        gs.conn.mav.set_mode_send(1, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 3)  # ArduPilot's AUTO (MAVProxy's)
+        gs.wait_until(lambda: any("takeoff" in s for s in gs.statustexts), 3.0, "ArduPilot's AUTO refused")
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 4, 4) == ml.MAV_RESULT_ACCEPTED  # PX4's AUTO.MISSION
+        gs.wait_until(lambda: gs.px4_mode == (4, 4), 3.0, "AUTO.MISSION in HEARTBEAT")
+        assert not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND
 
         # set current, by message and by command
         mission_client.upload(gs, items)
@@ -205,11 +210,12 @@ def test_reposition_orbit_and_rtl_commands(airframe):
     # estimate wanders about as much)
     with SilSession(speed="max", seed=33, airframe=airframe, estimator="ground_truth") as (sil, gs):
         ensure_airborne(gs, 2.5)
-        # DO_REPOSITION by COMMAND_INT in a global frame: x/y are degE7, z above home
+        # DO_REPOSITION by COMMAND_INT in a global frame: x/y are degE7, z above home, yaw (param4) in rad
         lat, lon, _ = local_to_global(HOME, (2.0, 1.0, 0.0))
-        assert gs.command_int(ml.MAV_CMD_DO_REPOSITION, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, -1, 1, 0, NAN,
+        assert gs.command_int(ml.MAV_CMD_DO_REPOSITION, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, -1, 1, 0, 1.2,
                               round(lat * 1e7), round(lon * 1e7), 3.0) == ml.MAV_RESULT_ACCEPTED
         gs.wait_until(lambda: math.dist(gs.position(), (2.0, 1.0, -3.0)) < 0.1, 30.0, "reposition")
+        gs.wait_until(lambda: abs(gs.attitude()[2] - 1.2) < 0.02, 10.0, "the reposition's yaw")
         assert gs.px4_mode == (4, 3)
         # DO_ORBIT round (2, 1) at the current altitude, radius 1.5, facing the centre, one turn
         assert gs.command_int(ml.MAV_CMD_DO_ORBIT, ml.MAV_FRAME_GLOBAL_INT, 1.5, 0.8, 0, 2 * math.pi,

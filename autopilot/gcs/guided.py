@@ -15,7 +15,8 @@ GUIDED (Commander.takeoff). Here, the messages and commands that go with it:
   param3 direction (-1 counter-clockwise, 1 clockwise, 0: the shorter way), param4 1 = relative to
   the current yaw goal. Accepted while flying on an airframe whose yaw is commandable.
 * MAV_CMD_DO_CHANGE_SPEED in GUIDED: speed type 0/1 (path), 2 (climb), 3 (descent), speed m/s
-  (-1 unchanged, -2 default); the leg being flown continues at the new speed.
+  (-1 unchanged, -2 default); the leg being flown continues at the new speed. Also taken in a
+  mission and in a hold's reposition leg (see do_change_speed).
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from autopilot.gcs.setpoints import position_goal_from_global
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.mathutil import wrap_pi
 from autopilot.mission.items import from_message
-from autopilot.mission.plan import MAX_MISSION_SPEED_M_S, ItemRejected, Waypoint, parse_item
+from autopilot.mission.legs import Speeds, fly_to
+from autopilot.mission.plan import MAX_MISSION_SPEED_M_S, ChangeSpeed, ItemRejected, Waypoint, parse_item
 from autopilot.modes import FlightMode
 from mavlink_dialect import mavlink as ml
 
@@ -106,8 +108,14 @@ def condition_yaw(ap: Autopilot, p: Params) -> tuple[int, str]:
 
 @command(ml.MAV_CMD_DO_CHANGE_SPEED)
 def do_change_speed(ap: Autopilot, p: Params) -> tuple[int, str]:
-    if not in_guided(ap):
-        return DENIED, "speed change refused: in GUIDED only (or as a mission item)"
+    """In GUIDED (the goto speeds), in a mission (as its own DO_CHANGE_SPEED item would: until the
+    mission's next one) and in a hold flying a reposition (that leg): PX4's navigator and ArduCopter
+    take it in their automatic modes (MAVSDK's set_current_speed, MAVProxy's `speed`)."""
+    c = ap.commander
+    mode = c.status.mode
+    hold_leg = mode == FlightMode.AUTO_LOITER and c.status.flying and c.activity is None
+    if not (in_guided(ap) or ap.mission.executor.active or hold_leg):
+        return DENIED, "speed change refused: in GUIDED, a mission or a hold only"
     kind, speed = int(p[0]), p[1]
     if kind not in (0, 1, 2, 3):
         return DENIED, f"speed change refused: speed type {kind} unknown"
@@ -119,16 +127,23 @@ def do_change_speed(ap: Autopilot, p: Params) -> tuple[int, str]:
         value = speed
     else:
         return DENIED, f"speed change refused: {speed:g} m/s outside (0, {MAX_MISSION_SPEED_M_S:g}]"
-    c = ap.commander
+    axis = "path" if kind in (0, 1) else "climb" if kind == 2 else "descent"
+    goal = ap.navigator.position_goal
+    if ap.mission.executor.active:
+        ap.mission.executor.change_speed(ChangeSpeed(axis, value))
+        return ACCEPTED, ""
+    if hold_leg:
+        if goal.pos_ned is not None and goal.vel_ned is None:
+            fly_to(ap.navigator, goal.pos_ned, Speeds()._replace(**{axis: value}), goal.yaw)
+        return ACCEPTED, ""
     path, climb, descent = c.guided_speeds
-    if kind in (0, 1):
+    if axis == "path":
         path = value
-    elif kind == 2:
+    elif axis == "climb":
         climb = value
     else:
         descent = value
     c.guided_speeds = (path, climb, descent)
-    goal = ap.navigator.position_goal
     if goal.pos_ned is not None and goal.vel_ned is None and not c.guided_climb:
         ap.offboard_position_goal(goal)  # the leg being flown goes on at the new speed
     return ACCEPTED, ""

@@ -80,7 +80,7 @@ def do_reposition(ap: Autopilot, p: Params) -> tuple[int, str]:
     target = _target(ap, p, "reposition")
     if isinstance(target, str):
         return DENIED, target
-    yaw = None if not math.isfinite(p[3]) else wrap_pi(math.radians(p[3]))
+    yaw = None if not math.isfinite(p[3]) else wrap_pi(p[3])  # rad (common.xml; MAVSDK's goto_location sends rad)
     return reposition(ap.commander, ap.t, target, speed_or_default, yaw)
 
 

@@ -3,9 +3,16 @@
 A waypoint is reached within its acceptance radius (and yaw, when it sets one) and after
 its hold time; DO steps take effect at once; each finished item is reported with
 MISSION_ITEM_REACHED and the mission moves on. The attitude of the last SET_ATTITUDE step
-is held on the following legs. The mission starts from the ground, as PX4's does, only
-with a take-off item first (arm and switch in either order). After the last item the
-vehicle holds (AUTO.LOITER), unless that item landed it.
+is held on the following legs. After the last item the vehicle holds (AUTO.LOITER), unless
+that item landed it.
+
+Starting, as PX4's navigator does (MissionBase::checkClimbRequired): where the first position
+item is more than CLIMB_FIRST_M above the vehicle, the mission climbs to its altitude on the
+spot first and flies to it level. On the ground that climb is the take-off (to the item's
+altitude, at least MIS_TAKEOFF_ALT): MAVSDK's and QGC's "arm, start mission" with waypoints
+only. Arm and switch in either order; the item stays current during the climb. A station
+speaking ArduPilot's modes gets ArduCopter's answer instead: AUTO on the ground needs a
+take-off item first (ArduCopter refuses "Missing Takeoff Cmd").
 """
 
 from __future__ import annotations
@@ -38,6 +45,7 @@ from autopilot.types import Vec3, VehicleState
 
 YAW_TOLERANCE_RAD = 0.1
 TAKEOFF_TOLERANCE_M = 0.1
+CLIMB_FIRST_M = 0.8  # PX4's NAV_MC_ALT_RAD: a first item higher than this above the vehicle is climbed to first
 MAX_STEPS_PER_TICK = 32  # DO items chain within one tick; a loop of them cannot stall the loop
 
 Notify = Callable[[int, str], None]
@@ -62,6 +70,8 @@ class MissionExecutor:
         self._orbit: OrbitPath | None = None
         self._rtl: ReturnToLaunch | None = None
         self._warned_ground = False
+        self._climb_z: float | None = None  # the climb before the first item: to this NED z, here
+        self._climb_started = False
 
     @property
     def active(self) -> bool:
@@ -74,16 +84,25 @@ class MissionExecutor:
             return DENIED, "mission refused: no mission uploaded"
         if self.store.complete:
             self.store.restart()
+        climb_z = None
+        first = next((i for i in range(self.store.current, len(self.store.steps))
+                      if isinstance(self.store.steps[i], NAV_STEPS)), None)
+        first_z = None if first is None else _altitude_of(self.store.steps[first])
+        px4 = not self.commander.ardupilot_names()
         if not self.commander.status.flying:
-            first = next((i for i in range(self.store.current, len(self.store.steps))
-                          if isinstance(self.store.steps[i], NAV_STEPS)), None)
             if first is None or not isinstance(self.store.steps[first], Takeoff):
-                return DENIED, "mission refused: on ground, needs takeoff first"
+                if first_z is None or not px4:
+                    return DENIED, "mission refused: on ground, needs takeoff first"
+                climb_z = min(first_z, -self.commander.takeoff_alt)  # at least the take-off altitude
+        elif px4 and first_z is not None and first_z < state.pos_ned[2] - CLIMB_FIRST_M:
+            climb_z = first_z
         self.commander.activity = self
         self.running = None
         self.speeds = Speeds()
         self._last_t = t
         self._warned_ground = False
+        self._climb_z = climb_z
+        self._climb_started = False
         return ACCEPTED, ""
 
     def jump(self) -> None:
@@ -109,6 +128,8 @@ class MissionExecutor:
             if self.running == store.current and self._landing_started():
                 self._finish(t)  # touched down and disarmed: the LAND / RTL item is done
             return
+        if self._climb_z is not None and not self._climb_first(state):
+            return
         if not st.flying and not isinstance(store.steps[store.current], Takeoff | ChangeSpeed | SetAttitude | HomeItem):
             if not self._warned_ground:
                 self._warned_ground = True
@@ -122,6 +143,25 @@ class MissionExecutor:
                 return
             if self._finish(t):
                 return
+
+    def _climb_first(self, state: VehicleState) -> bool:
+        """The climb before the first item, on the spot (a take-off from the ground); True when done."""
+        z = self._climb_z
+        assert z is not None
+        if not self._climb_started:
+            self._climb_started = True
+            self.notify(6, f"mission: climbing to {-z:.1f} m above home first")
+            if self.commander.status.flying:
+                ref = self.nav.pos_ref.pos
+                self._go((ref[0], ref[1], z), None)
+            else:
+                self.commander.begin_climb(state, -z)
+            return False
+        if abs(state.pos_ned[2] - z) < TAKEOFF_TOLERANCE_M and abs(state.vel_ned[2]) < 0.3:
+            self._climb_z = None
+            self.nav.set_speed_limits(None)
+            return True
+        return False
 
     def _finish(self, t: float) -> bool:
         """Report the current item reached and move on; True when the mission is complete."""
@@ -239,6 +279,14 @@ class MissionExecutor:
         self._phase = "landing"
         self.commander.begin_land(state, xy)
 
+    def change_speed(self, step: ChangeSpeed) -> None:
+        """A DO_CHANGE_SPEED command during the mission: as the item would be, and the leg being flown goes
+        on at the new speed."""
+        self._change_speed(step)
+        leg = self.running == self.store.current and self._climb_z is None and self._arrived_t is None
+        if leg and isinstance(self.store.steps[self.store.current], Waypoint | LoiterTime):
+            self._go(self._target, self._yaw)
+
     def _change_speed(self, step: ChangeSpeed) -> None:
         if step.speed is not None and math.isnan(step.speed):
             return
@@ -248,3 +296,12 @@ class MissionExecutor:
             self.speeds = self.speeds._replace(climb=step.speed)
         else:
             self.speeds = self.speeds._replace(descent=step.speed)
+
+
+def _altitude_of(step: Step) -> float | None:
+    """The NED z a position item flies at (None: the item keeps the altitude it finds, or lands)."""
+    if isinstance(step, Waypoint | LoiterTime) and step.pos is not None:
+        return step.pos[2]
+    if isinstance(step, LoiterTime | OrbitStep):
+        return step.z
+    return None

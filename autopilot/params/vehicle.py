@@ -57,6 +57,12 @@ def guidance_params(ap: Autopilot) -> list[ParamSpec]:
     def src(key: str) -> str:
         return f"guidance.{key}"
 
+    def rtl_altitude(v: float) -> None:  # missions' and commands' RTL, and circle motion's
+        ap.mission.rtl_min_altitude_m = v
+        ap.mission.executor.rtl_min_altitude = v
+        if ap.circles is not None:
+            ap.circles.rtl_min_altitude = v
+
     jerk = []
     if "max_jerk_m_s3" in g:  # optional: no jerk limit unless the airframe sets one
         jerk = [spec("GUID_MAX_JERK", g["max_jerk_m_s3"], 0.5, 1000.0, "Jerk limit of the position reference",
@@ -84,6 +90,9 @@ def guidance_params(ap: Autopilot) -> list[ParamSpec]:
              source=src("takeoff_altitude_m")),
         spec("MPC_TKO_SPEED", g["takeoff_speed_m_s"], 0.1, 5.0, "Climb speed of a take-off",
              commander("takeoff_speed"), unit="m/s", source=src("takeoff_speed_m_s")),
+        spec("RTL_RETURN_ALT", ap.mission.rtl_min_altitude_m, 0.5, 100.0,
+             "Return altitude above home: RTL climbs to it first (returns at the current altitude where higher)",
+             rtl_altitude, unit="m", source=src("rtl_min_altitude_m")),
         spec("MPC_LAND_SPEED", g["land_speed_m_s"], 0.1, 3.0, "Descent speed of a landing",
              commander("land_speed"), unit="m/s", source=src("land_speed_m_s")),
     ]
