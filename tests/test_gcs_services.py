@@ -259,6 +259,9 @@ def test_sys_status_health_bits_mavsdk_reads():
     ap.estimator.valid = False
     st = STREAMS["SYS_STATUS"][1](ap)
     assert not st.onboard_control_sensors_health & (gps | ml.MAV_SYS_STATUS_PREARM_CHECK)
+    # no geofence: not present, never breached (as ArduPilot reports it; MAVProxy said "fence breach")
+    fence = ml.MAV_SYS_STATUS_GEOFENCE
+    assert st.onboard_control_sensors_health & fence and not st.onboard_control_sensors_present & fence
 
 
 def test_ardupilot_guided_needs_no_stream_and_keeps_its_target():

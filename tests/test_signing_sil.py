@@ -19,7 +19,8 @@ def test_unsigned_commands_are_ignored_and_counted_signed_ones_work(tmp_path, ai
     key_file.write_text(KEY.hex() + "\n")
     with SilSession(speed="4", seed=31, airframe=airframe, signing_key_file=key_file) as (sil, gs):
         gs.wait_heartbeat()  # our GroundStation has the key: it accepts only signed frames
-        gs.wait_until(lambda: "SYS_STATUS" in gs.latest and gs.latest["SYS_STATUS"].onboard_control_sensors_health,
+        gs.wait_until(lambda: "SYS_STATUS" in gs.latest
+                      and gs.latest["SYS_STATUS"].onboard_control_sensors_health & ml.MAV_SYS_STATUS_PREARM_CHECK,
                       10, "a healthy vehicle")
         assert gs.latest["HEARTBEAT"]._signed and gs.vehicle_signs
         assert gs.latest["SYS_STATUS"].errors_count2 == 0

@@ -338,7 +338,8 @@ def watch_failsafe(pair: Pair, t0: float) -> dict[str, float]:
     assert "exit" in seen, "tri-autopilot did not exit"
     assert status_after and status_after[0] == ml.MAV_STATE_EMERGENCY  # it was flying
     assert "HEARTBEAT" in gs.latest and not gs.armed
-    assert gs.latest["SYS_STATUS"].onboard_control_sensors_health == 0
+    health = gs.latest["SYS_STATUS"].onboard_control_sensors_health
+    assert health & ~ml.MAV_SYS_STATUS_GEOFENCE == 0  # every sensor unhealthy (no fence: none breached)
     return seen
 
 

@@ -83,6 +83,9 @@ def sys_status(ap: Autopilot) -> Any:
     # all healthy once the estimator is (PX4 reports its preflight checks so; MAVSDK's is_armable and
     # QGC's "Ready To Fly" read PREARM_CHECK)
     healthy = SENSORS_PRESENT if ap.estimator_healthy else 0
+    # no geofence, so none breached: its health bit set, not present nor enabled, as ArduPilot reports it
+    # (MAVProxy's fence module announces "fence breach" when it is clear)
+    healthy |= ml.MAV_SYS_STATUS_GEOFENCE
     # errors_comm: malformed frames; errors_count1: refused setpoints; errors_count2: frames dropped
     # by MAVLink 2 signing (unsigned or wrongly signed)
     return ml.MAVLink_sys_status_message(
