@@ -29,6 +29,7 @@ LANDED_SPEED_M_S = 0.15
 LANDED_HEIGHT_M = 0.15
 LANDED_CONFIRM_S = 0.5
 OBSERVER_MIN_HEIGHT_M = 0.3
+AUTO_DISARM_S = 10.0  # PX4's COM_DISARM_PRFLT and ArduCopter's DISARM_DELAY default
 OFFBOARD_TAKEOFF_HEIGHT_M = 0.2  # PX4's take-off trigger in offboard (FlightTask::_checkTakeoff)
 OFFBOARD_TAKEOFF_SPEED_M_S = 0.3
 
@@ -62,6 +63,10 @@ class Commander:
         self.takeoff_speed = float(guidance["takeoff_speed_m_s"])
         self.land_speed = float(guidance["land_speed_m_s"])
         self.offboard_timeout = float(failsafe["offboard_loss_timeout_s"])
+        # armed on the ground this long without a take-off: disarm (PX4's COM_DISARM_PRFLT, ArduCopter's
+        # DISARM_DELAY, both 10 s); 0: never
+        self.auto_disarm_s = float(failsafe.get("disarm_preflight_s", AUTO_DISARM_S))
+        self._armed_t = 0.0
         self.rest_height = rest_height_m
         self.notify = notify  # (severity, text) -> STATUSTEXT
         self.last_setpoint_t = -1e9
@@ -118,7 +123,7 @@ class Commander:
             return f"{name} refused: {caps.no_hover_reason}; it circles (DO_ORBIT, {circle})"
         if mode == FlightMode.AUTO_MISSION and not caps.hover:
             return f"{name} refused: {caps.no_hover_reason}; missions fly waypoints"
-        if mode in CIRCLE_ONLY_MODES and not caps.circle_motion:
+        if mode in CIRCLE_ONLY_MODES and not caps.circle_motion and mode not in self.mode_entries:
             return f"{name} refused: circle motion is for airframes that cannot hover; use DO_ORBIT"
         return ""
 
@@ -143,6 +148,7 @@ class Commander:
             return TEMPORARILY_REJECTED, why  # the estimator gets there by itself: try again
         self.status.armed = True
         self.status.flying = False
+        self._armed_t = t
         self.nav.reset(s)
         self.notify(6, "armed")
         return ACCEPTED, ""
@@ -320,6 +326,10 @@ class Commander:
         self.failsafes.update(t, state)  # may change the mode, or disarm
         self.estimator_failsafe.update(t, state)  # GPS or position estimate lost: hold, land
         if not st.armed:
+            return
+        if not st.flying and 0.0 < self.auto_disarm_s < t - self._armed_t:
+            st.armed = False
+            self.notify(6, f"disarmed: no take-off within {self.auto_disarm_s:g} s of arming")
             return
         if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided and self._offboard_wants_takeoff(state):
             st.flying = True  # armed in offboard on the ground: a setpoint above it flies the take-off

@@ -16,6 +16,7 @@ from pymavlink import mavutil
 
 from autopilot.geo import local_to_global
 from gcs_tools.client import GroundStation
+from gcs_tools.params_client import param_set
 from gcs_tools.sil_session import SilSession
 from mavlink_dialect import mavlink as ml
 
@@ -140,3 +141,49 @@ def test_dronekit_sequence_global_targets_guided_waypoint_yaw_speed_rtl(airframe
         gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 60.0, "RTL's landing")
         assert math.hypot(*gs.position()[:2]) < 0.4
         assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_circle_mode_flies_round_a_centre_ahead_of_the_nose(airframe):
+    """MAVProxy's `mode CIRCLE` on the airframes that hover (it was refused: circle motion is the skew
+    vehicle's): as ArduCopter, round a centre CIRCLE_RADIUS (cm) ahead of the nose, nose on the centre, at
+    the altitude it had, CIRCLE_RATE deg/s clockwise, until another mode; LOITER stops it where it is."""
+    with SilSession(speed="max", seed=52, airframe=airframe, estimator="ground_truth") as (sil, gs):
+        gs.wait_heartbeat()
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
+        assert param_set(gs, "CIRCLE_RADIUS", 200.0) == 200.0
+        set_mode_arducopter(gs, 4)
+        gs.arm()
+        gs.takeoff(3.0)
+        gs.wait_until(lambda: -gs.position()[2] >= 0.95 * 3.0, 20.0, "the take-off altitude")
+        gs.wait_sim_time(2.0)
+        x0, y0, z0 = gs.position()
+        yaw0 = gs.attitude()[2]
+        centre = (x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0))
+        set_mode_arducopter(gs, 7)
+        gs.wait_until(lambda: mode_name(gs) == "CIRCLE", 3.0, "CIRCLE")
+        radii: list[float] = []
+        facing: list[float] = []
+        turned = [0.0, math.atan2(y0 - centre[1], x0 - centre[0])]
+
+        def watch() -> None:
+            x, y, z = gs.position()
+            radii.append(math.hypot(x - centre[0], y - centre[1]))
+            bearing = math.atan2(y - centre[1], x - centre[0])
+            turned[0] += (bearing - turned[1] + math.pi) % (2 * math.pi) - math.pi
+            turned[1] = bearing
+            to_centre = bearing + math.pi
+            facing.append(abs((gs.attitude()[2] - to_centre + math.pi) % (2 * math.pi) - math.pi))
+            assert abs(z - z0) < 0.15
+
+        gs.wait_sim_time(15.0, watch)
+        assert len(radii) > 300 and max(abs(r - 2.0) for r in radii) < 0.15
+        assert sorted(facing)[len(facing) // 2] < 0.05  # the nose on the centre
+        # 20 deg/s for ~15 s (less the ramp up at the orbit's tangential acceleration), clockwise
+        assert math.radians(200) < turned[0] < math.radians(310), math.degrees(turned[0])
+        set_mode_arducopter(gs, 5)  # LOITER: it stops and holds
+        gs.wait_until(lambda: mode_name(gs) == "LOITER", 3.0, "LOITER")
+        gs.wait_sim_time(4.0)
+        here = gs.position()
+        gs.wait_sim_time(2.0)
+        assert math.dist(gs.position(), here) < 0.05

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED
 from autopilot.mission import commands, handlers, telemetry  # noqa: F401  (fill the registries)
+from autopilot.mission.circle_mode import CircleMode
 from autopilot.mission.executor import MissionExecutor
 from autopilot.mission.items import WireItem
 from autopilot.mission.plan import PlanLimits, Step, parse_upload_item
@@ -45,6 +46,9 @@ class MissionService:
                                         lambda: self.executor.on_new_mission(ap.t))
         commander.mode_entries[FlightMode.AUTO_MISSION] = self.executor.enter
         commander.mode_entries[FlightMode.AUTO_RTL] = self.enter_rtl
+        # CIRCLE on a hovering airframe (circle motion, registered after this, replaces it where it cannot hover)
+        self.circle_mode = CircleMode(commander, guidance)
+        commander.mode_entries[FlightMode.ORBIT] = self.circle_mode.enter
         self._sent: tuple[int, ...] | None = None
         self.force_current = False
 

@@ -63,11 +63,26 @@ def guidance_params(ap: Autopilot) -> list[ParamSpec]:
         if ap.circles is not None:
             ap.circles.rtl_min_altitude = v
 
+    def circle(attr: str) -> Apply:
+        def apply(v: float) -> None:
+            setattr(ap.mission.circle_mode, attr, v)
+
+        return apply
+
+    # ArduCopter's CIRCLE where the airframe hovers (where it cannot, CIRCLE is its circle motion: DO_ORBIT's)
+    circle_mode = [] if ap.circles is not None else [
+        spec("CIRCLE_RADIUS", ap.mission.circle_mode.radius_cm, 50.0, 200000.0,
+             "CIRCLE mode: radius, the centre this far ahead of the nose (ArduCopter's, in cm)",
+             circle("radius_cm"), unit="cm", source="guidance.circle_radius_cm"),
+        spec("CIRCLE_RATE", ap.mission.circle_mode.rate_deg_s, -90.0, 90.0,
+             "CIRCLE mode: turn rate, positive clockwise seen from above (speed capped at GUID_MAX_SPD)",
+             circle("rate_deg_s"), unit="deg/s", source="guidance.circle_rate_deg_s"),
+    ]
     jerk = []
     if "max_jerk_m_s3" in g:  # optional: no jerk limit unless the airframe sets one
         jerk = [spec("GUID_MAX_JERK", g["max_jerk_m_s3"], 0.5, 1000.0, "Jerk limit of the position reference",
                      _each(pos_axes, "j_max"), unit="m/s^3", source=src("max_jerk_m_s3"))]
-    return jerk + [
+    return circle_mode + jerk + [
         spec("GUID_POS_BW", g["position_bandwidth_rad_s"], 0.1, 20.0,
              "Position reference model bandwidth (triple pole) that smooths step setpoints",
              _each(pos_axes, "w"), unit="rad/s", source=src("position_bandwidth_rad_s")),
@@ -107,6 +122,9 @@ def failsafe_params(ap: Autopilot) -> list[ParamSpec]:
     def timeout(v: float) -> None:
         ap.commander.offboard_timeout = v
 
+    def auto_disarm(v: float) -> None:
+        ap.commander.auto_disarm_s = v
+
     def setting(attr: str, convert: Callable[[float], Any] = float) -> Apply:
         def apply(v: float) -> None:
             setattr(ap.commander.failsafes.settings, attr, convert(v))
@@ -123,6 +141,9 @@ def failsafe_params(ap: Autopilot) -> list[ParamSpec]:
         spec("COM_OF_LOSS_T", float(f["offboard_loss_timeout_s"]), 0.05, 60.0,
              "Offboard setpoint stream silent this long (vehicle time): hold position", timeout, unit="s",
              source=src("offboard_loss_timeout_s")),
+        spec("COM_DISARM_PRFLT", ap.commander.auto_disarm_s, 0.0, 300.0,
+             "Armed on the ground this long without a take-off (vehicle time): disarm; 0 never",
+             auto_disarm, unit="s", source=src("disarm_preflight_s")),
         spec("FS_CRASH_CHECK", float(live.crash_check), 0.0, 1.0,
              "Crash and flip detection: 1 disarms on a crash (lost control, stuck at the ground, flipped), 0 off",
              setting("crash_check", bool), integer=True, source=src("crash_check")),
