@@ -30,8 +30,6 @@ LANDED_HEIGHT_M = 0.15
 LANDED_CONFIRM_S = 0.5
 OBSERVER_MIN_HEIGHT_M = 0.3
 AUTO_DISARM_S = 10.0  # PX4's COM_DISARM_PRFLT and ArduCopter's DISARM_DELAY default
-OFFBOARD_TAKEOFF_HEIGHT_M = 0.2  # PX4's take-off trigger in offboard (FlightTask::_checkTakeoff)
-OFFBOARD_TAKEOFF_SPEED_M_S = 0.3
 
 
 class Activity(Protocol):
@@ -192,7 +190,10 @@ class Commander:
         s = self.state
         if s is None:
             return TEMPORARILY_REJECTED, "mode change refused: no state estimate yet"
-        if mode == self.status.mode and mode != FlightMode.AUTO_TAKEOFF:
+        # the same mode again is no change, but for a take-off, and for a mission on the ground (landed at its
+        # end or disarmed by a failsafe: started afresh, as MAVSDK's start_mission and QGC's MISSION_START mean)
+        again = mode == FlightMode.AUTO_TAKEOFF or (mode == FlightMode.AUTO_MISSION and not self.status.flying)
+        if mode == self.status.mode and not again:
             if mode == FlightMode.OFFBOARD and guided and not self.guided:
                 self.guided = True  # an ArduPilot client asks for GUIDED while a PX4 one holds OFFBOARD
             return ACCEPTED, ""
@@ -305,13 +306,15 @@ class Commander:
         self._landed_since = None
 
     def _offboard_wants_takeoff(self, state: VehicleState) -> bool:
-        """PX4's take-off trigger (FlightTask::_checkTakeoff): a position setpoint more than 0.2 m above the
-        vehicle, or a velocity setpoint up faster than 0.3 m/s. Until then an offboard stream on the ground
-        keeps the motors stopped: a horizontal or a zero setpoint does not slide the vehicle over the ground."""
+        """PX4's take-off trigger in offboard (MulticopterPositionControl): a position setpoint above the vehicle,
+        or a velocity or an acceleration setpoint upwards. Until then an offboard stream on the ground keeps the
+        motors stopped: a level or a zero setpoint does not slide the vehicle over the ground."""
         goal = self.nav.position_goal
-        if goal.pos_ned is not None and goal.pos_ned[2] < state.pos_ned[2] - OFFBOARD_TAKEOFF_HEIGHT_M:
+        if goal.pos_ned is not None and goal.pos_ned[2] < state.pos_ned[2]:
             return True
-        return goal.vel_ned is not None and goal.vel_ned[2] < -OFFBOARD_TAKEOFF_SPEED_M_S
+        if goal.vel_ned is not None and goal.vel_ned[2] < 0.0:
+            return True
+        return goal.acc_ned is not None and goal.acc_ned[2] < 0.0
 
     def _climb_done(self, state: VehicleState) -> bool:
         return abs(state.pos_ned[2] - self._takeoff_target_z) < 0.1 and abs(state.vel_ned[2]) < 0.3
@@ -333,6 +336,7 @@ class Commander:
             return
         if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided and self._offboard_wants_takeoff(state):
             st.flying = True  # armed in offboard on the ground: a setpoint above it flies the take-off
+            self.nav.reset_references(state)  # from where the vehicle is now, not where it was armed
         if st.mode == FlightMode.AUTO_TAKEOFF:
             if self._climb_done(state):
                 self.nav.set_vertical_speed_limit(None)

@@ -419,14 +419,14 @@ def test_link_loss_while_landing_keeps_landing_and_on_the_ground_disarms():
 @pytest.mark.parametrize("airframe", ALL_AIRFRAMES)
 def test_armed_on_the_ground_without_a_take_off_disarms_after_com_disarm_prflt(airframe):
     """PX4's COM_DISARM_PRFLT and ArduCopter's DISARM_DELAY (10 s): armed and never taken off, the vehicle
-    disarms by itself (it stayed armed forever); 0 turns it off, and a take-off in time keeps it armed."""
+    disarms by itself (it stayed armed forever); -1 (or 0) turns it off, and a take-off keeps it armed."""
     rig = Rig(airframe)
     rig.c.state = state(rig.t)
     assert rig.c.arm(rig.t)[0] == 0
     disarmed_at = rig.run(12.0, until=lambda: not rig.c.status.armed)
     assert disarmed_at == pytest.approx(10.0, abs=2 * DT)
     assert rig.said("no take-off within 10 s")
-    rig.ap.params.store.set("COM_DISARM_PRFLT", 0.0, persist=False)
+    rig.ap.params.store.set("COM_DISARM_PRFLT", -1.0, persist=False)  # PX4's "never"
     assert rig.c.arm(rig.t)[0] == 0
     rig.run(30.0)
     assert rig.c.status.armed

@@ -65,8 +65,8 @@ VELOCITY_ONLY = 0b1100_0000_0111 | 0b1_1100_0000  # SET_POSITION_TARGET type mas
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_offboard_on_the_ground_takes_off_only_when_a_setpoint_asks_up(airframe):
     """MAVSDK's offboard examples: arm on the ground, start offboard with a setpoint, climb by velocity. As
-    PX4's take-off trigger (a setpoint 0.2 m above, or up faster than 0.3 m/s), a level one leaves the vehicle
-    on the ground: a 1 m/s north setpoint slid it 5 m over the ground, reported in the air."""
+    PX4's take-off trigger in offboard (a setpoint above the vehicle, or a velocity or acceleration up), a level
+    one leaves the vehicle on the ground: a 1 m/s north setpoint slid it 5 m over the ground, reported in the air."""
     with SilSession(speed=SPEED, seed=5, airframe=airframe, estimator=TRUTH) as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")

@@ -245,3 +245,23 @@ def test_reposition_orbit_and_rtl_commands(airframe):
         x, y, _ = gs.position()
         assert math.hypot(x, y) < 0.4
         assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_a_mission_that_landed_starts_again_from_the_ground(airframe):
+    """A PX4 station's mission of a waypoint and a landing, flown twice: after the landing the vehicle is
+    still in AUTO.MISSION, and arm + MISSION_START (QGC's start) flies it again with the climb first. Without
+    a fresh start it stopped at "item 0 is no takeoff", and the auto-disarm came 10 s later."""
+    land = PlanItem(ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, ml.MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, NAN), 0, 0, 0.0)
+    with SilSession(speed="max", seed=35, airframe=airframe, estimator="ground_truth") as (sil, gs):
+        gs.wait_heartbeat()
+        gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
+        mission_client.upload(gs, [wp(1.0, 0.0, -2.0), land])
+        for flight in range(2):
+            gs.arm()
+            assert gs.command(ml.MAV_CMD_MISSION_START, 0, 0) == ml.MAV_RESULT_ACCEPTED
+            gs.wait_until(lambda: gs.position()[2] < -1.9, 20.0, f"flight {flight}: the climb")
+            gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 40.0,
+                          f"flight {flight}: the mission's landing")
+            assert math.hypot(gs.position()[0] - 1.0, gs.position()[1]) < 0.35  # landed where it reached it
+            assert gs.px4_mode == (4, 4)

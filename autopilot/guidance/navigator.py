@@ -41,12 +41,16 @@ class Navigator:
 
     def reset(self, state: VehicleState) -> None:
         """Start the references at the vehicle's state, at rest (on arming)."""
-        self.pos_ref.reset(state.pos_ned)
-        for ax, e in zip(self.att_ref, state.euler, strict=True):
-            ax.reset(e)
+        self.reset_references(state)
         self.position_goal = PositionGoal(state.pos_ned, None, None, None, None)
         self.attitude_goal = AttitudeGoal((0.0, 0.0, state.euler[2]))
         self.circle = None
+
+    def reset_references(self, state: VehicleState) -> None:
+        """The references at the vehicle's state, at rest; the goals kept."""
+        self.pos_ref.reset(state.pos_ned)
+        for ax, e in zip(self.att_ref, state.euler, strict=True):
+            ax.reset(e)
 
     def hold_here(self, state: VehicleState) -> None:
         """Hold the reference's current position; keep the attitude goal (it may be tilted), at rest."""

@@ -2,9 +2,10 @@
 
 As ArduCopter's AC_Circle: the centre is CIRCLE_RADIUS (cm) ahead of the nose, the vehicle goes round
 it at the current altitude at CIRCLE_RATE (deg/s, positive clockwise seen from above), its nose on the
-centre, until another mode is asked for. The speed round the circle is capped at the cruise speed
-(GUID_MAX_SPD; ArduCopter caps it at WPNAV_SPEED). The airframe that cannot hover flies CIRCLE as its
-own circle motion instead (autopilot/guidance/circle_motion.py registers that entry).
+centre, until another mode is asked for (rate 0: on the circle, facing the centre, as ArduCopter).
+The speed round the circle is capped at the cruise speed (GUID_MAX_SPD; ArduCopter caps it at
+WPNAV_SPEED). The airframe that cannot hover flies CIRCLE as its own circle motion instead
+(autopilot/guidance/circle_motion.py registers that entry).
 """
 
 from __future__ import annotations
@@ -39,8 +40,6 @@ class CircleMode:
         centre = (here[0] + radius * math.cos(yaw), here[1] + radius * math.sin(yaw))
         speed = math.copysign(min(radius * math.radians(abs(self.rate_deg_s)), nav.pos_ref.default_v_max),
                               self.rate_deg_s)
-        if speed == 0.0:
-            return DENIED, "CIRCLE refused: CIRCLE_RATE is 0"
         orbit = OrbitPath(centre, here[2], radius, speed, ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER,
                           math.inf, here, yaw)
         c.landing = False

@@ -149,10 +149,10 @@ def mission_start(ap: Autopilot, p: Params) -> tuple[int, str]:
     first = int(p[0]) if math.isfinite(p[0]) else 0
     if not service.store.set_current(first):
         return DENIED, f"mission refused: no item {first}"
-    if ap.commander.status.mode == FlightMode.AUTO_MISSION:
+    if ap.commander.status.mode == FlightMode.AUTO_MISSION and ap.commander.status.flying:
         service.executor.jump()
         return ACCEPTED, ""
-    return ap.commander.set_mode(FlightMode.AUTO_MISSION, ap.t)
+    return ap.commander.set_mode(FlightMode.AUTO_MISSION, ap.t)  # (on the ground: started afresh)
 
 
 @command(ml.MAV_CMD_DO_SET_MISSION_CURRENT)

@@ -72,6 +72,7 @@ class MissionExecutor:
         self._warned_ground = False
         self._climb_z: float | None = None  # the climb before the first item: to this NED z, here
         self._climb_started = False
+        self._px4 = True  # the mission was started by a station speaking PX4's modes
 
     @property
     def active(self) -> bool:
@@ -84,30 +85,39 @@ class MissionExecutor:
             return DENIED, "mission refused: no mission uploaded"
         if self.store.complete:
             self.store.restart()
-        climb_z = None
-        first = next((i for i in range(self.store.current, len(self.store.steps))
-                      if isinstance(self.store.steps[i], NAV_STEPS)), None)
-        first_z = None if first is None else _altitude_of(self.store.steps[first])
-        px4 = not self.commander.ardupilot_names()
-        if not self.commander.status.flying:
-            if first is None or not isinstance(self.store.steps[first], Takeoff):
-                if first_z is None or not px4:
-                    return DENIED, "mission refused: on ground, needs takeoff first"
-                climb_z = min(first_z, -self.commander.takeoff_alt)  # at least the take-off altitude
-        elif px4 and first_z is not None and first_z < state.pos_ned[2] - CLIMB_FIRST_M:
-            climb_z = first_z
+        self._px4 = not self.commander.ardupilot_names()  # the style of the station that started it
+        why = self._plan_climb(state)
+        if why:
+            return DENIED, why
         self.commander.activity = self
         self.running = None
         self.speeds = Speeds()
         self._last_t = t
         self._warned_ground = False
-        self._climb_z = climb_z
-        self._climb_started = False
         return ACCEPTED, ""
 
+    def _plan_climb(self, state: VehicleState) -> str:
+        """The climb before the first item to fly (see the module's docstring); why not, on the ground."""
+        self._climb_z = None
+        self._climb_started = False
+        steps = self.store.steps
+        first = next((i for i in range(self.store.current, len(steps)) if isinstance(steps[i], NAV_STEPS)), None)
+        first_z = None if first is None else _altitude_of(steps[first])
+        if not self.commander.status.flying:
+            if first is None or not isinstance(steps[first], Takeoff):
+                if first_z is None or not self._px4:
+                    return "mission refused: on ground, needs takeoff first"
+                self._climb_z = min(first_z, -self.commander.takeoff_alt)  # at least the take-off altitude
+        elif self._px4 and first_z is not None and first_z < state.pos_ned[2] - CLIMB_FIRST_M:
+            self._climb_z = first_z
+        return ""
+
     def jump(self) -> None:
-        """The current item was set from outside: start it afresh."""
+        """The current item was set from outside: start it afresh (on the ground, with its climb)."""
         self.running = None
+        state = self.commander.state
+        if state is not None and not self.commander.status.flying:
+            self._plan_climb(state)
 
     def on_new_mission(self, t: float) -> None:
         self.running = None
@@ -127,6 +137,7 @@ class MissionExecutor:
         if not st.armed:
             if self.running == store.current and self._landing_started():
                 self._finish(t)  # touched down and disarmed: the LAND / RTL item is done
+            self._climb_started = False  # (disarmed during the climb: it starts again from the ground)
             return
         if self._climb_z is not None and not self._climb_first(state):
             return
