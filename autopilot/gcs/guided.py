@@ -136,13 +136,7 @@ def do_change_speed(ap: Autopilot, p: Params) -> tuple[int, str]:
         if goal.pos_ned is not None and goal.vel_ned is None:
             fly_to(ap.navigator, goal.pos_ned, Speeds()._replace(**{axis: value}), goal.yaw)
         return ACCEPTED, ""
-    path, climb, descent = c.guided_speeds
-    if axis == "path":
-        path = value
-    elif axis == "climb":
-        climb = value
-    else:
-        descent = value
+    path, climb, descent = Speeds(*c.guided_speeds)._replace(**{axis: value})  # (the same order: path, climb, descent)
     c.guided_speeds = (path, climb, descent)
     if goal.pos_ned is not None and goal.vel_ned is None and not c.guided_climb:
         ap.offboard_position_goal(goal)  # the leg being flown goes on at the new speed

@@ -43,6 +43,6 @@ class CircleMode:
         orbit = OrbitPath(centre, here[2], radius, speed, ml.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER,
                           math.inf, here, yaw)
         c.landing = False
-        c.nav.set_speed_limits(None)
+        nav.set_speed_limits(None)
         c.activity = HoldOrbit(c, orbit, t)
         return ACCEPTED, ""
