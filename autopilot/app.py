@@ -24,6 +24,7 @@ from autopilot.commander import Commander
 from autopilot.control.base import NO_DISTURBANCE, Disturbance
 from autopilot.gcs.handlers import HANDLERS
 from autopilot.gcs.link import COMPID, SYSID, GcsLink
+from autopilot.gcs.manual_control import ManualControl
 from autopilot.gcs.mode_style import ARDUPILOT, ModeStyles
 from autopilot.gcs.telemetry import TelemetryScheduler, peer_variants
 from autopilot.gcs.tick_hooks import TICK_HOOKS
@@ -105,6 +106,9 @@ class Autopilot:
         self.gcs_outbox: list[Any] = []  # answers to this tick's requests, sent after its COMMAND_ACKs
         self.current_message: Any = None  # the ground-station message being handled
         self.mode_styles = ModeStyles()  # PX4 or ArduPilot mode numbers, per client
+        g = cfg.guidance
+        self.manual = ManualControl(float(g["max_speed_m_s"]), float(g["takeoff_speed_m_s"]),
+                                    float(g["land_speed_m_s"]))  # sticks (gcs/manual_control.py)
         # parameters last: they bind to the stages above; the overlay (None: none) applies through them,
         # except what a command-line flag decided
         self.params = ParamService(build_param_store(self, params_file))

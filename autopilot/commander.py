@@ -290,6 +290,12 @@ class Commander:
         self.nav.set_vertical_speed_limit(self.takeoff_speed)
         self.nav.set_position_goal(PositionGoal((x, y, -alt), None, None, None, None))
 
+    def lift_off(self, state: VehicleState) -> None:
+        """Armed on the ground: start flying the goals set, the references from where the vehicle is now (not
+        where it was armed): an offboard setpoint that asks up, the throttle stick above its centre."""
+        self.status.flying = True
+        self.nav.reset_references(state)
+
     def land(self, t: float) -> tuple[int, str]:
         return self.set_mode(FlightMode.AUTO_LAND, t)
 
@@ -335,8 +341,7 @@ class Commander:
             self.notify(6, f"disarmed: no take-off within {self.auto_disarm_s:g} s of arming")
             return
         if st.mode == FlightMode.OFFBOARD and not st.flying and not self.guided and self._offboard_wants_takeoff(state):
-            st.flying = True  # armed in offboard on the ground: a setpoint above it flies the take-off
-            self.nav.reset_references(state)  # from where the vehicle is now, not where it was armed
+            self.lift_off(state)  # armed in offboard on the ground: a setpoint above it flies the take-off
         if st.mode == FlightMode.AUTO_TAKEOFF:
             if self._climb_done(state):
                 self.nav.set_vertical_speed_limit(None)

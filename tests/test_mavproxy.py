@@ -22,7 +22,7 @@ from airframe_sets import HOVER_AIRFRAMES
 from airframes import load_airframe
 from autopilot.app import Autopilot
 from autopilot.gcs.link import GcsLink
-from gcs_tools.client import PX4_OFFBOARD
+from gcs_tools.client import PX4_HOLD, PX4_OFFBOARD
 from gcs_tools.params_client import param_get, real32
 from gcs_tools.sil_session import SilSession, free_udp_port
 from mavlink_dialect import mavlink as ml
@@ -117,3 +117,52 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
             log.close()
     replies = ftp_replies_in(tlog)
     assert replies and all(op in (128, 129) for op in replies)  # ACK / NAK only: FTP refused
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_mavproxy_rc_overrides_fly_loiter(tmp_path, airframe):
+    """MAVProxy's `rc` the ArduCopter SITL way (RC_CHANNELS_OVERRIDE was not read at all): `mode LOITER`,
+    `arm throttle`, throttle above mid takes off, mid holds, channel 2 low flies forward, mid again stops, throttle
+    low lands and disarms. --speed 2: MAVProxy repeats its overrides once a second of wall time, 2 s of vehicle
+    time, within RC_OVERRIDE_TIME (3 s)."""
+    mp_port = free_udp_port()
+    extra = ["--mavlink", f"udpout:127.0.0.1:{mp_port}"]
+    with SilSession(speed="2", seed=42, airframe=airframe, extra_args=extra) as (sil, gs):
+        gs.wait_heartbeat()
+        log = (tmp_path / "mavproxy.log").open("w")
+        mp = pexpect.spawn(str(MAVPROXY), ["--master", f"udpin:127.0.0.1:{mp_port}", "--no-state"],
+                           cwd=str(tmp_path), encoding="utf-8", timeout=30, logfile=log)
+        try:
+            mp.expect("online system 1", timeout=60)
+            gs.wait_until(lambda: gs.ready_to_arm, 30.0, "ready to arm")
+            mp.sendline("rc 3 1500")
+            mp.sendline("mode LOITER")
+            mp.expect("DO_SET_MODE: ACCEPTED")
+            mp.expect("Mode LOITER")
+            mp.sendline("arm throttle")
+            mp.expect("COMPONENT_ARM_DISARM: ACCEPTED")
+            gs.wait_sim_time(1.0)
+            assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND  # throttle at mid: no take-off
+            mp.sendline("rc 3 1800")
+            gs.wait_until(lambda: gs.position()[2] < -2.0, 15.0, "the climb on `rc 3 1800`")
+            mp.sendline("rc 3 1500")
+            gs.wait_sim_time(3.0)
+            z = gs.position()[2]
+            gs.wait_sim_time(3.0)
+            assert abs(gs.position()[2] - z) < 0.15  # holds its height across the repeats
+            x0 = gs.position()[0]
+            mp.sendline("rc 2 1300")  # pitch forward: north, the heading
+            gs.wait_until(lambda: gs.position()[0] > x0 + 1.5, 15.0, "forward on `rc 2 1300`")
+            mp.sendline("rc 2 1500")
+            gs.wait_sim_time(3.0)
+            stop = gs.position()
+            gs.wait_sim_time(3.0)
+            assert math.dist(gs.position(), stop) < 0.15
+            mp.sendline("rc 3 1100")
+            gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 40.0,
+                          "landing on `rc 3 1100`")
+            assert gs.px4_mode == PX4_HOLD  # LOITER all along (PX4's number of it to this PX4-speaking station)
+            assert sil.alive()
+        finally:
+            mp.terminate(force=True)
+            log.close()

@@ -19,13 +19,14 @@ import mavsdk  # a dev dependency: CI must fail, not skip, when it is missing
 import pytest
 from airframe_sets import HOVER_AIRFRAMES
 from mavsdk.plugins.action import Action
+from mavsdk.plugins.manual_control import ManualControl, ManualControlError
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw
 from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import Telemetry
 
 from autopilot.geo import local_to_global
-from gcs_tools.client import GroundStation
+from gcs_tools.client import GroundStation, SetpointStream
 from gcs_tools.sil_session import SilSession, free_udp_port
 from mavlink_dialect import mavlink as ml
 
@@ -130,9 +131,13 @@ def test_mavsdk_takeoff_offboard_mission_land(airframe):
         assert sil.alive()
 
 
-def horizontal_speed(gs: GroundStation) -> float:
+def horizontal_velocity(gs: GroundStation) -> tuple[float, float]:
     m = gs.latest["LOCAL_POSITION_NED"]
-    return math.hypot(m.vx, m.vy)
+    return m.vx, m.vy
+
+
+def horizontal_speed(gs: GroundStation) -> float:
+    return math.hypot(*horizontal_velocity(gs))
 
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
@@ -178,4 +183,39 @@ def test_mavsdk_mission_from_the_ground_speed_goto_heading_and_return_altitude(a
                       lambda: heights.append(-gs.position()[2]))
         assert max(heights) > 4.3  # it climbed to RTL_RETURN_ALT before coming home
         assert math.hypot(*gs.position()[:2]) < 0.4
+        assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_mavsdk_manual_control_flies_position_mode(airframe):
+    """MAVSDK's manual_control example: inputs streamed before anything else, arm, take off,
+    start_position_control (it was no mode with sticks: MANUAL_CONTROL was not read at all), a stick forward
+    flies forward at its share of MPC_VEL_MANUAL, centred it stops and holds; start_altitude_control is
+    refused (ALTCTL is not implemented)."""
+    with mavsdk_flight(airframe, 23, Telemetry, Action, ManualControl, Param) as (sil, gs, plugins):
+        tel, action, manual, param = plugins
+        inputs = [0.0, 0.0, 0.5, 0.0]  # x, y, z (0..1, 0.5 the centre), r: as MAVSDK's example streams them
+        stream = SetpointStream(gs, lambda _t: manual.set_manual_control_input(*inputs), 20.0)
+        gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
+                      and tel.health().is_armable, 20.0, "MAVSDK health", stream)
+        v_manual = param.get_param_float("MPC_VEL_MANUAL")
+        action.arm()
+        action.takeoff()
+        gs.wait_until(lambda: tel.in_air() and gs.px4_mode == (4, 3) and abs(gs.position()[2] + 2.0) < 0.3, 30.0,
+                      "MAVSDK take-off to finish", stream)
+        manual.start_position_control()
+        gs.wait_until(lambda: gs.px4_mode == (3, 0), 3.0, "POSCTL in HEARTBEAT", stream)
+        inputs[0] = 0.6
+        gs.wait_sim_time(3.0, stream)
+        vx, vy = horizontal_velocity(gs)
+        assert vx == pytest.approx((0.6 - 0.1) / 0.9 * v_manual, abs=0.15) and abs(vy) < 0.1, (vx, vy)
+        inputs[0] = 0.0
+        gs.wait_sim_time(3.0, stream)
+        stop = gs.position()
+        gs.wait_sim_time(2.0, stream)
+        assert math.dist(gs.position(), stop) < 0.15 and gs.px4_mode == (3, 0)
+        with pytest.raises(ManualControlError):
+            manual.start_altitude_control()
+        action.land()
+        gs.wait_until(lambda: not tel.armed(), 60.0, "landing and disarm", stream)
         assert sil.alive()

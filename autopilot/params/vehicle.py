@@ -180,3 +180,39 @@ def system_params(ap: Autopilot) -> list[ParamSpec]:
     return [spec("SYS_LOOP_HZ", ap.loop_rate_hz, 50.0, 2000.0,
                  "Control loop (and lockstep) rate; read-only: set it in the airframe file or with --loop-rate",
                  None, unit="Hz", source="loop_rate_hz")]
+
+
+def manual_control_params(ap: Autopilot) -> list[ParamSpec]:
+    """The sticks' limits, deadzone and loss times (autopilot/gcs/manual_control.py), by PX4's names but for
+    ArduPilot's RC_OVERRIDE_TIME."""
+    m = ap.manual
+
+    def setter(attr: str) -> Apply:
+        def apply(v: float) -> None:
+            setattr(m, attr, v)
+
+        return apply
+
+    def loss(source: str) -> Apply:
+        def apply(v: float) -> None:
+            m.loss_s[source] = v
+
+        return apply
+
+    return [
+        spec("MPC_VEL_MANUAL", m.vel_manual, 0.1, 20.0, "Sticks: horizontal speed at full deflection",
+             setter("vel_manual"), unit="m/s"),  # (defaults: the airframe's cruise, take-off and landing speeds)
+        spec("MPC_Z_VEL_MAX_UP", m.vel_up, 0.1, 8.0, "Sticks: climb speed at full throttle",
+             setter("vel_up"), unit="m/s"),
+        spec("MPC_Z_VEL_MAX_DN", m.vel_down, 0.1, 4.0, "Sticks: descent speed at zero throttle",
+             setter("vel_down"), unit="m/s"),
+        spec("MPC_MAN_Y_MAX", m.yaw_rate_deg_s, 1.0, 400.0, "Sticks: yaw rate at full deflection",
+             setter("yaw_rate_deg_s"), unit="deg/s"),
+        spec("MPC_HOLD_DZ", m.deadzone, 0.0, 0.5, "Sticks: deadzone about the centre (fraction of the travel)",
+             setter("deadzone")),
+        spec("COM_RC_LOSS_T", m.loss_s["MANUAL_CONTROL"], 0.1, 35.0,
+             "MANUAL_CONTROL silent this long (vehicle time): lost (POSCTL holds)", loss("MANUAL_CONTROL"), unit="s"),
+        spec("RC_OVERRIDE_TIME", m.loss_s["RC_CHANNELS_OVERRIDE"], 0.1, 120.0,
+             "RC_CHANNELS_OVERRIDE silent this long (vehicle time): sticks centred", loss("RC_CHANNELS_OVERRIDE"),
+             unit="s"),
+    ]
