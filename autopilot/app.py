@@ -82,6 +82,7 @@ class Autopilot:
         self.commander.estimator = self.estimator  # arming checks, GPS and position-loss failsafes
         self.commander.ardupilot_names = self._asker_speaks_ardupilot  # how its refusals name the modes
         self.last_truth: Any = None  # the simulator's TRI_LOCAL_TRUTH, relayed to ground stations
+        self.last_gps: Any = None  # the simulator's HIL_GPS: GPS_RAW_INT (gcs/gps_telemetry.py)
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
         self.telemetry = TelemetryScheduler()
@@ -210,6 +211,7 @@ class Autopilot:
             self.last_truth = msg
         elif kind == "HIL_GPS":
             self.estimator.on_hil_gps(msg)
+            self.last_gps = msg
         elif kind == "TRI_ACTUATOR_STATE":
             self.actuator_feedback = msg
             self.estimator.on_actuator_state(msg)

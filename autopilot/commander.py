@@ -130,7 +130,10 @@ class Commander:
 
     # --- requests ----------------------------------------------------------------------
 
-    def arm(self, t: float) -> tuple[int, str]:
+    def arm(self, t: float, force: bool = False) -> tuple[int, str]:
+        """force (PX4's 21196, ArduPilot's 2989 in param2): the pre-arm checks (failsafes, actuator health, the
+        estimator's readiness) skipped, as both autopilots do; a state estimate and being on the ground are still
+        needed (armed, not flying is on the ground here: the motors stay stopped until a take-off)."""
         s = self.state
         if self.status.armed:
             return ACCEPTED, "already armed"
@@ -138,17 +141,18 @@ class Commander:
             return TEMPORARILY_REJECTED, "arming refused: no state estimate yet"
         if self.height(s) > LANDED_HEIGHT_M and not s.on_ground:  # the gear's contact switch outranks
             return DENIED, "arming refused: not on the ground"    # a GPS height metres off at start-up
-        why = self.failsafes.arming_refusal(s)
-        if why:
-            return DENIED, why
-        why = self.estimator_failsafe.arming_refusal()
-        if why:
-            return TEMPORARILY_REJECTED, why  # the estimator gets there by itself: try again
+        if not force:
+            why = self.failsafes.arming_refusal(s)
+            if why:
+                return DENIED, why
+            why = self.estimator_failsafe.arming_refusal()
+            if why:
+                return TEMPORARILY_REJECTED, why  # the estimator gets there by itself: try again
         self.status.armed = True
         self.status.flying = False
         self._armed_t = t
         self.nav.reset(s)
-        self.notify(6, "armed")
+        self.notify(6, "armed (forced: pre-arm checks skipped)" if force else "armed")
         return ACCEPTED, ""
 
     def disarm(self, t: float, force: bool = False) -> tuple[int, str]:

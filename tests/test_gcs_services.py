@@ -3,6 +3,7 @@ refusal, identity (AUTOPILOT_VERSION, PROTOCOL_VERSION), standard modes, TIMESYN
 
 from __future__ import annotations
 
+import math
 import struct
 from typing import Any
 
@@ -235,6 +236,53 @@ def test_available_modes_current_mode_and_standard_mode_commands():
     assert of(msgs, "CURRENT_MODE")[-1].standard_mode == ml.MAV_STANDARD_MODE_LAND
     msgs = b.command(ml.MAV_CMD_DO_SET_STANDARD_MODE, ml.MAV_STANDARD_MODE_CRUISE)
     assert ack_result(msgs, ml.MAV_CMD_DO_SET_STANDARD_MODE) == ml.MAV_RESULT_FAILED
+
+
+def test_arm_and_disarm_as_mavsdk_sends_them_and_forced_arming():
+    """MAVSDK's arm and disarm send param2 as NaN ("not forced"): the disarm was refused ("cannot convert float
+    NaN to integer"), so MAVSDK could not disarm on the ground. A forced arm (PX4's 21196, ArduPilot's 2989)
+    skips the pre-arm checks: tilted on the ground, a plain arm is refused and a forced one accepted. A
+    REQUEST_MESSAGE for AVAILABLE_MODES with param2 NaN asks for every mode."""
+    b = Bench()
+    b.tick(10)
+    arm = ml.MAV_CMD_COMPONENT_ARM_DISARM
+    assert ack_result(b.command(arm, 1, math.nan, math.nan), arm) == ml.MAV_RESULT_ACCEPTED
+    assert b.ap.commander.status.armed
+    assert ack_result(b.command(arm, 0, math.nan, math.nan), arm) == ml.MAV_RESULT_ACCEPTED
+    assert not b.ap.commander.status.armed
+    modes = of(b.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES, math.nan), "AVAILABLE_MODES")
+    assert modes and len(modes) == modes[0].number_modes
+
+    gear = load_airframe("tilt_tri_2dof").vehicle.gear_height_m
+    roll = math.radians(70.0)  # on its side, beyond FD_FAIL_R
+    b.ap.on_sim_message(ml.MAVLink_tri_local_truth_message(0, 0.0, 0.0, -gear, 0.0, 0.0, 0.0, 1,
+                                                           [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]))
+    b.tick(2)
+    msgs = b.command(arm, 1, math.nan)
+    assert ack_result(msgs, arm) == ml.MAV_RESULT_DENIED and not b.ap.commander.status.armed
+    assert any("tilted" in m.text for m in of(msgs, "STATUSTEXT"))
+    for magic in (21196, 2989):
+        msgs = b.command(arm, 1, magic)
+        assert ack_result(msgs, arm) == ml.MAV_RESULT_ACCEPTED and b.ap.commander.status.armed, magic
+        assert any("forced" in m.text for m in of(msgs, "STATUSTEXT"))
+        assert ack_result(b.command(arm, 0, 21196), arm) == ml.MAV_RESULT_ACCEPTED
+
+
+def test_gps_raw_int_reports_the_receivers_fix_and_its_loss():
+    """GPS_RAW_INT (QGC's GPS indicator, MAVSDK's gps_info, MAVProxy's status line) mirrors the simulator's
+    HIL_GPS: none was sent, and MAVSDK read no fix and 0 satellites all flight. A receiver silent for over
+    1 s of vehicle time is reported as NO_FIX; before its first fix nothing is sent."""
+    b = Bench()
+    assert not of(b.tick(130), "GPS_RAW_INT")  # 2 Hz, but no GPS yet
+    fix = ml.MAVLink_hil_gps_message(b.time_us, 3, 473977420, 85455940, 12345, 50, 80, 120, 100, -50, 10, 33450,
+                                     11, 0, 0)
+    b.ap.on_sim_message(fix)
+    (gps,) = of(b.tick(130), "GPS_RAW_INT")[-1:]
+    assert (gps.fix_type, gps.lat, gps.lon, gps.alt, gps.eph, gps.epv, gps.vel, gps.cog, gps.satellites_visible) == (
+        3, 473977420, 85455940, 12345, 50, 80, 120, 33450, 11)
+    assert (gps.h_acc, gps.v_acc) == (500, 800)  # eph / epv cm as mm
+    gps = of(b.tick(260), "GPS_RAW_INT")[-1]  # 1.56 s after the fix, nothing new from the receiver
+    assert gps.fix_type == ml.GPS_FIX_TYPE_NO_FIX and gps.satellites_visible == 0 and gps.lat == 0
 
 
 def test_timesync_answers_with_our_clock_and_echoes_ts1():

@@ -23,7 +23,7 @@ from mavsdk.plugins.manual_control import ManualControl, ManualControlError
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw
 from mavsdk.plugins.param import Param
-from mavsdk.plugins.telemetry import Telemetry
+from mavsdk.plugins.telemetry import FixType, Telemetry
 
 from autopilot.geo import local_to_global
 from gcs_tools.client import GroundStation, SetpointStream
@@ -95,6 +95,8 @@ def test_mavsdk_takeoff_offboard_mission_land(airframe):
                       "MAVSDK health: global position and home ok")
         assert tel.health().is_armable
         assert not tel.in_air()
+        gps = tel.gps_info()  # from GPS_RAW_INT: none was sent (NO_GPS, 0 satellites)
+        assert gps.fix_type == FixType.FIX_3D and gps.num_satellites >= 6, gps
 
         action.arm()
         action.takeoff()  # NAV_TAKEOFF, altitude from MAVSDK's takeoff-altitude setting
@@ -191,7 +193,7 @@ def test_mavsdk_manual_control_flies_position_mode(airframe):
     """MAVSDK's manual_control example: inputs streamed before anything else, arm, take off,
     start_position_control (it was no mode with sticks: MANUAL_CONTROL was not read at all), a stick forward
     flies forward at its share of MPC_VEL_MANUAL, centred it stops and holds; start_altitude_control is
-    refused (ALTCTL is not implemented)."""
+    refused (ALTCTL is not implemented). Also MAVSDK's disarm on the ground (it was refused)."""
     with mavsdk_flight(airframe, 23, Telemetry, Action, ManualControl, Param) as (sil, gs, plugins):
         tel, action, manual, param = plugins
         inputs = [0.0, 0.0, 0.5, 0.0]  # x, y, z (0..1, 0.5 the centre), r: as MAVSDK's example streams them
@@ -199,6 +201,9 @@ def test_mavsdk_manual_control_flies_position_mode(airframe):
         gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
                       and tel.health().is_armable, 20.0, "MAVSDK health", stream)
         v_manual = param.get_param_float("MPC_VEL_MANUAL")
+        action.arm()
+        action.disarm()  # on the ground: MAVSDK's param2 NaN was refused ("cannot convert float NaN to integer")
+        gs.wait_until(lambda: not gs.armed, 3.0, "the disarm", stream)
         action.arm()
         action.takeoff()
         gs.wait_until(lambda: tel.in_air() and gs.px4_mode == (4, 3) and abs(gs.position()[2] + 2.0) < 0.3, 30.0,

@@ -23,7 +23,8 @@ Params = tuple[float, float, float, float, float, float, float]
 Handler = Callable[["Autopilot", Params], tuple[int, str]]
 COMMANDS: dict[int, Handler] = {}
 
-FORCE_DISARM_MAGIC = 21196  # MAVLink's param2 value that forces a disarm in the air
+FORCE_DISARM_MAGIC = 21196  # MAVLink's param2 value that forces a disarm in the air (and PX4's forced arming)
+FORCE_ARM_MAGIC = 2989  # ArduPilot's param2 value that forces arming (MAVProxy's `arm throttle force`)
 
 
 def command(cmd_id: int) -> Callable[[Handler], Handler]:
@@ -36,10 +37,11 @@ def command(cmd_id: int) -> Callable[[Handler], Handler]:
 
 @command(ml.MAV_CMD_COMPONENT_ARM_DISARM)
 def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
+    # param2 compared as a float: MAVSDK's plain arm and disarm send it as NaN ("not forced"), which int() refused
     if p[0] == 1.0:
-        return ap.commander.arm(ap.t)
+        return ap.commander.arm(ap.t, force=p[1] in (FORCE_DISARM_MAGIC, FORCE_ARM_MAGIC))
     if p[0] == 0.0:
-        return ap.commander.disarm(ap.t, force=int(p[1]) == FORCE_DISARM_MAGIC)
+        return ap.commander.disarm(ap.t, force=p[1] == FORCE_DISARM_MAGIC)
     return DENIED, f"arm/disarm refused: param1 must be 0 or 1, got {p[0]}"
 
 

@@ -11,6 +11,7 @@ AVAILABLE_MODES_MONITOR is not sent: the set of modes never changes while runnin
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED, FAILED
@@ -46,7 +47,7 @@ def available_modes_message(ap: Autopilot, index: int) -> Any:
 
 @on_request(ml.MAVLINK_MSG_ID_AVAILABLE_MODES)
 def request_available_modes(ap: Autopilot, p: tuple[float, ...]) -> tuple[int, str, list[Any]]:
-    which = int(p[1])
+    which = int(p[1]) if math.isfinite(p[1]) else 0  # an unused parameter (NaN, as MAVSDK sends it): every mode
     if which == 0:
         return ACCEPTED, "", [available_modes_message(ap, i) for i in range(1, len(MODES) + 1)]
     if not 1 <= which <= len(MODES):
