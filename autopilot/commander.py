@@ -73,6 +73,9 @@ class Commander:
         self.state: VehicleState | None = None
         self.landing = False  # descending to touchdown (AUTO.LAND, or the end of an RTL or a mission)
         self.activity: Activity | None = None
+        # counts the accepted mode requests and holds (set_mode, hold): what a mode's owner saw last tells it
+        # whether anyone asked for something else since (a pilot's LOITER: gcs/manual_control.py)
+        self.mode_requests = 0
         self.mode_entries: dict[FlightMode, ModeEntry] = {}
         self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
         self.guided_climb = False  # a take-off flown in GUIDED, which stays GUIDED (ArduPilot's habit)
@@ -183,6 +186,12 @@ class Commander:
         self.failsafes.gcs_heartbeat(t)
 
     def set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
+        result, reason = self._set_mode(mode, t, guided)
+        if result == ACCEPTED:
+            self.mode_requests += 1
+        return result, reason
+
+    def _set_mode(self, mode: FlightMode, t: float, guided: bool = False) -> tuple[int, str]:
         """guided: OFFBOARD as ArduPilot's GUIDED, which MAVProxy's `mode GUIDED` means: no setpoint
         stream needed first, a position target holds until the next one (no stream-loss failsafe),
         and being armed on the ground is no take-off (NAV_TAKEOFF is)."""
@@ -239,6 +248,7 @@ class Commander:
         state = state or self.state
         if state is None:
             return
+        self.mode_requests += 1
         self.activity = None
         self.landing = False
         if self.capabilities.hover:
@@ -298,6 +308,7 @@ class Commander:
         """Armed on the ground: start flying the goals set, the references from where the vehicle is now (not
         where it was armed): an offboard setpoint that asks up, the throttle stick above its centre."""
         self.status.flying = True
+        self.nav.set_speed_limits(None)  # a landing's descent limit outlives its touchdown: not this climb's
         self.nav.reset_references(state)
 
     def land(self, t: float) -> tuple[int, str]:

@@ -43,6 +43,7 @@ class FlightMode(Enum):
 PX4_MODES = {(m.value[0], m.value[1]): m for m in FlightMode}
 
 ARDUPILOT_GUIDED = 4  # GUIDED: OFFBOARD with ArduPilot's meaning, no stream needed (Commander.set_mode)
+ARDUPILOT_LOITER = 5  # LOITER: a pilot's mode, it takes sticks (gcs/manual_control.py); BRAKE (17) does not
 
 ARDUPILOT_COPTER_ALIASES = {
     3: FlightMode.AUTO_MISSION,  # AUTO

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 from airframe_sets import CIRCLE_AIRFRAMES, HOVER_AIRFRAMES
 
+from autopilot.app import DEFAULT_HOME
 from autopilot.gcs.manual_control import (
     INT16_MAX,
     UINT16_MAX,
@@ -21,6 +22,7 @@ from autopilot.gcs.manual_control import (
     sticks_from_manual_control,
     sticks_from_pulses,
 )
+from autopilot.geo import local_to_global
 from gcs_tools.client import PX4_HOLD, PX4_ORBIT, GroundStation, SetpointStream
 from gcs_tools.flight import ensure_airborne
 from gcs_tools.params_client import param_get
@@ -82,6 +84,18 @@ def speed_xy(gs: GroundStation) -> tuple[float, float]:
     return m.vx, m.vy
 
 
+def mean_velocity(gs: GroundStation, seconds: float, each: Callable[[], None]) -> tuple[float, float]:
+    """The horizontal velocity estimate averaged over ``seconds`` (one sample is the EKF's, noisy by ~0.1 m/s)."""
+    samples: list[tuple[float, float]] = []
+
+    def watch() -> None:
+        each()
+        samples.append(speed_xy(gs))
+
+    gs.wait_sim_time(seconds, watch)
+    return sum(v[0] for v in samples) / len(samples), sum(v[1] for v in samples) / len(samples)
+
+
 def holds_still(gs: GroundStation, seconds: float, each: Callable[[], None], tol: float) -> float:
     """The largest distance from where the vehicle was over ``seconds``."""
     start = gs.position()
@@ -96,47 +110,99 @@ def holds_still(gs: GroundStation, seconds: float, each: Callable[[], None], tol
     return worst[0]
 
 
+def wait_stopped(gs: GroundStation, each: Callable[[], None], axis: int, moving_sign: float) -> float:
+    """After a stick is let go: wait until the vehicle has stopped and held 3 s; the largest distance it came
+    back from the furthest point it reached along ``axis`` (a pull-back towards where the stick was let go)."""
+    furthest = [gs.position()[axis] * moving_sign]
+
+    def watch() -> None:
+        each()
+        furthest[0] = max(furthest[0], gs.position()[axis] * moving_sign)
+
+    gs.wait_sim_time(3.0, watch)
+    holds_still(gs, 3.0, watch, HOLD_TOL_M)  # stopped (positions: the 1-dof EKF's velocity wanders by 0.15 m/s)
+    return furthest[0] - gs.position()[axis] * moving_sign
+
+
+def yaw_deg(gs: GroundStation) -> float:
+    return math.degrees(gs.attitude()[2])
+
+
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_manual_control_flies_position_mode_the_px4_way(airframe):
-    """QGC's joystick / MAVSDK's manual_control in POSCTL: the throttle takes off, the sticks are velocities
-    along and across the heading, centred sticks hold, the yaw stick turns; a bad message is refused; the
-    stream's loss holds (Hold), where the sticks fly nothing; throttle down lands and disarms."""
+    """QGC's joystick / MAVSDK's manual_control in POSCTL: arming refused with the throttle up; the throttle
+    takes off; the sticks are velocities along and across the heading (flown at two headings), centred ones
+    brake without pulling back and hold; the yaw stick turns and stops turning when let go; Hold takes no
+    sticks; a bad message is refused; the throttle down near the ground lands, centred stops that landing, and
+    the climb after a landing is at the sticks' climb speed; the stream's loss holds (Hold)."""
     with SilSession(speed="max", seed=61, airframe=airframe) as (sil, gs):
         gs.wait_heartbeat()
-        sticks = [0, 0, 500, 0]  # x, y, z, r as MANUAL_CONTROL carries them
+        sticks = [0, 0, 1000, 0]  # x, y, z, r as MANUAL_CONTROL carries them
         stream = stick_stream(gs, lambda v: gs.conn.mav.manual_control_send(1, *v, 0), sticks)
         gs.wait_until(lambda: gs.ready_to_arm, 30.0, "ready to arm", stream)
-        v_manual = param_get(gs, "MPC_VEL_MANUAL")
+        v_manual, v_up = param_get(gs, "MPC_VEL_MANUAL"), param_get(gs, "MPC_Z_VEL_MAX_UP")
         gs.set_mode(*PX4_POSCTL, each=stream)
+        n_texts = len(gs.statustexts)
+        arm = ml.MAV_CMD_COMPONENT_ARM_DISARM
+        assert gs.command(arm, 1, each=stream) == ml.MAV_RESULT_DENIED  # throttle up: it would leave at once
+        gs.wait_sim_time(0.2, stream)
+        assert any("throttle above its centre" in t for t in gs.statustexts[n_texts:])
+        sticks[2] = 500
+        stream.send()
         gs.arm()
         gs.wait_sim_time(1.5, stream)
         assert gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND  # throttle centred: no take-off
 
-        sticks[2] = 1000
+        sticks[0], sticks[2] = 1000, 1000  # forward too: straight up all the same until clear of the ground
         x0, y0, _ = gs.position()
         gs.wait_until(lambda: gs.position()[2] < -2.5, 10.0, "the climb on the throttle", stream)
         assert gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
-        assert math.hypot(gs.position()[0] - x0, gs.position()[1] - y0) < 0.3
-        sticks[2] = 500
+        sticks[0], sticks[2] = 0, 500
         gs.wait_sim_time(3.0, stream)
         holds_still(gs, 2.0, stream, HOLD_TOL_M)
 
-        sticks[0] = 550  # (0.55 - 0.1) / 0.9 of full deflection, heading north
-        gs.wait_sim_time(3.0, stream)
-        vx, vy = speed_xy(gs)
+        # forward at a heading of 0: north, at (0.55 - 0.1) / 0.9 = 0.5 of full deflection
+        sticks[0] = 550
+        gs.wait_sim_time(2.5, stream)
+        vx, vy = mean_velocity(gs, 1.0, stream)
         assert vx == pytest.approx(0.5 * v_manual, abs=0.12) and abs(vy) < 0.1, (vx, vy)
         sticks[0] = 0
-        gs.wait_sim_time(3.0, stream)
-        assert math.hypot(*speed_xy(gs)) < STILL_M_S
-        holds_still(gs, 2.0, stream, HOLD_TOL_M)  # where it stopped: not pulled back to where the stick was let go
+        assert wait_stopped(gs, stream, 0, 1.0) < 0.05  # braked where it was: not pulled back
 
-        yaw0 = gs.attitude()[2]
-        sticks[3] = 1000  # MPC_MAN_Y_MAX, 45 deg/s, for 2 s
+        # the yaw stick: MPC_MAN_Y_MAX (45 deg/s) for 2 s; let go, it stops turning
+        yaw0 = yaw_deg(gs)
+        sticks[3] = 1000
         gs.wait_sim_time(2.0, stream)
         sticks[3] = 0
+        at_release = yaw_deg(gs)
         gs.wait_sim_time(2.0, stream)
-        turned = math.degrees(math.remainder(gs.attitude()[2] - yaw0, math.tau))
-        assert turned == pytest.approx(90.0, abs=8.0)
+        assert math.remainder(at_release - yaw0, 360.0) > 65.0  # 90 less the reference's spin-up
+        # then only the reference's braking (it ran on by 44 deg, a turn as long again, before)
+        assert abs(math.remainder(yaw_deg(gs) - at_release, 360.0)) < 20.0
+        stopped = yaw_deg(gs)
+        gs.wait_sim_time(1.0, stream)
+        assert abs(math.remainder(yaw_deg(gs) - stopped, 360.0)) < 1.0
+        heading = math.radians(yaw_deg(gs))
+
+        # forward and right at that heading (about east): the sticks turn with the nose
+        sticks[0] = 550
+        gs.wait_sim_time(2.5, stream)
+        vx, vy = mean_velocity(gs, 1.0, stream)
+        assert vx * math.cos(heading) + vy * math.sin(heading) == pytest.approx(0.5 * v_manual, abs=0.12)
+        assert abs(-vx * math.sin(heading) + vy * math.cos(heading)) < 0.1
+        sticks[0], sticks[1] = 0, 550
+        gs.wait_sim_time(2.5, stream)
+        vx, vy = mean_velocity(gs, 1.0, stream)
+        assert -vx * math.sin(heading) + vy * math.cos(heading) == pytest.approx(0.5 * v_manual, abs=0.12)
+        sticks[1] = 0
+        wait_stopped(gs, stream, 0, -math.sin(heading))
+
+        # PX4's Hold takes no sticks; back in POSCTL they fly again
+        gs.set_mode(*PX4_HOLD, each=stream)
+        sticks[0] = 1000
+        holds_still(gs, 2.0, stream, HOLD_TOL_M)
+        sticks[0] = 0
+        gs.set_mode(*PX4_POSCTL, each=stream)
 
         n_texts = len(gs.statustexts)
         gs.conn.mav.manual_control_send(1, 30000, 0, 500, 0, 0)
@@ -144,33 +210,51 @@ def test_manual_control_flies_position_mode_the_px4_way(airframe):
         assert any("manual control refused: x 30000 outside [-1000, 1000]" in t for t in gs.statustexts[n_texts:])
         holds_still(gs, 1.0, stream, HOLD_TOL_M)  # nothing changed
 
-        gs.wait_sim_time(1.5)  # no stream: lost after COM_RC_LOSS_T
-        assert gs.px4_mode == PX4_HOLD
-        assert any("manual control lost: holding position" in t for t in gs.statustexts[n_texts:])
-        sticks[0] = 1000  # PX4's Hold takes no sticks
-        holds_still(gs, 2.0, stream, HOLD_TOL_M)
-
-        sticks[0], sticks[2] = 0, 0
-        gs.set_mode(*PX4_POSCTL, each=stream)
-        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 40.0,
+        # down to the ground: below 0.5 m the throttle down lands; centred there, the landing stops and it holds
+        sticks[2] = 0
+        gs.wait_until(lambda: gs.position()[2] > -0.55, 20.0, "the descent to the ground", stream)
+        sticks[2] = 500
+        gs.wait_sim_time(2.0, stream)
+        holds_still(gs, 2.0, stream, HOLD_TOL_M)  # (it brakes from the landing's descent, a little lower)
+        assert gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
+        sticks[2] = 0
+        gs.wait_until(lambda: not gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_ON_GROUND, 20.0,
                       "landing on the throttle", stream)
+
+        # armed again: the climb is the sticks' (the landing's descent limit did not outlive it)
+        sticks[2] = 500
+        stream.send()
+        gs.arm()
+        sticks[2] = 1000
+        gs.wait_until(lambda: gs.position()[2] < -1.5, 10.0, "the second climb", stream)
+        assert -gs.latest["LOCAL_POSITION_NED"].vz == pytest.approx(v_up, abs=0.2)
+        sticks[2] = 500
+        gs.wait_sim_time(3.0, stream)
+
+        n_texts = len(gs.statustexts)  # no stream: lost after COM_RC_LOSS_T on both clocks
+        gs.wait_until(lambda: any("manual control lost: holding position" in t for t in gs.statustexts[n_texts:]),
+                      60.0, "the loss of the stick stream")
+        gs.wait_until(lambda: gs.px4_mode == PX4_HOLD, 3.0, "Hold in the HEARTBEAT")
+        assert gs.armed and gs.landed_state == ml.MAV_LANDED_STATE_IN_AIR
         assert sil.alive()
+
+
+def send_override(gs: GroundStation, chans: list[int]) -> None:
+    gs.conn.mav.rc_channels_override_send(1, 1, *chans, *([UINT16_MAX] * (18 - len(chans))))
 
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_rc_override_flies_loiter_the_ardupilot_way(airframe):
-    """MAVProxy's `rc` in ArduCopter's LOITER: throttle above mid takes off, channel 2 low flies forward, a
-    pulse out of range is refused for its channel alone, a timed-out override centres the sticks (it holds,
-    still in LOITER), throttle low lands and disarms."""
+    """MAVProxy's `rc` in ArduCopter's LOITER: throttle above mid takes off, channel 2 low flies forward at its
+    share of MPC_VEL_MANUAL, a pulse out of range is refused for its channel alone (which keeps its value), a
+    reposition is flown, not overridden, BRAKE takes no sticks, a timed-out override centres the sticks and is
+    forgotten (a later partial one does not bring its old channels back), throttle low lands and disarms."""
     with SilSession(speed="max", seed=62, airframe=airframe) as (sil, gs):
         gs.wait_heartbeat()
         pulses = [1500, 1500, 1500, 1500]
-
-        def send(v: list[int]) -> None:
-            gs.conn.mav.rc_channels_override_send(1, 1, *v, *([UINT16_MAX] * 14))
-
-        stream = stick_stream(gs, send, pulses, rate_hz=1.0)  # MAVProxy repeats its override once a second
+        stream = stick_stream(gs, lambda v: send_override(gs, v), pulses, rate_hz=1.0)  # MAVProxy's repeats
         gs.wait_until(lambda: gs.ready_to_arm, 30.0, "ready to arm", stream)
+        v_manual = param_get(gs, "MPC_VEL_MANUAL")
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, ARDUPILOT_LOITER, 0) == ml.MAV_RESULT_ACCEPTED
         gs.arm()
         pulses[2] = 1800
@@ -182,26 +266,52 @@ def test_rc_override_flies_loiter_the_ardupilot_way(airframe):
         holds_still(gs, 2.0, stream, HOLD_TOL_M)
         assert gs.latest["HEARTBEAT"].custom_mode == ARDUPILOT_LOITER  # ArduCopter's number: a LOITER station
 
-        pulses[1] = 1300  # pitch forward
-        stream.send()
-        gs.wait_sim_time(2.5, stream)
-        vx, vy = speed_xy(gs)
-        assert vx > 0.3 and abs(vy) < 0.1, (vx, vy)
-
-        n_texts = len(gs.statustexts)
-        pulses[0], pulses[1] = 9999, 1500  # the roll channel refused; the pitch channel centred all the same
+        pulses[1] = 1300  # pitch forward: (0.4 - 0.1) / 0.9 of full deflection
         stream.send()
         gs.wait_sim_time(3.0, stream)
+        vx, vy = speed_xy(gs)
+        assert vx == pytest.approx(v_manual / 3.0, abs=0.12) and abs(vy) < 0.1, (vx, vy)
+        pulses[0], pulses[1] = 1600, 1500  # roll right a little, pitch centred
+        stream.send()
+        gs.wait_sim_time(3.0, stream)
+        n_texts = len(gs.statustexts)
+        pulses[0] = 9999  # refused: channel 1 keeps its 1600 (the vehicle still slides right, east)
+        stream.send()
+        gs.wait_sim_time(2.0, stream)
         assert any("RC override refused: channel 1 at 9999 us" in t for t in gs.statustexts[n_texts:])
-        assert math.hypot(*speed_xy(gs)) < STILL_M_S
+        vx, vy = speed_xy(gs)
+        assert vy == pytest.approx(v_manual / 9.0, abs=0.08) and abs(vx) < 0.08, (vx, vy)
         pulses[0] = 1500
+        stream.send()
+        gs.wait_sim_time(3.0, stream)
 
+        # a reposition from the station is flown (its activity, not the sticks', owns the hold)
+        here = gs.position()
+        lat, lon, _ = local_to_global(DEFAULT_HOME, (here[0] + 2.0, here[1], 0.0))
+        assert gs.command_int(ml.MAV_CMD_DO_REPOSITION, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, -1, 1, 0, math.nan,
+                              round(lat * 1e7), round(lon * 1e7), -here[2]) == ml.MAV_RESULT_ACCEPTED
+        gs.wait_until(lambda: math.dist(gs.position(), (here[0] + 2.0, here[1], here[2])) < 0.2, 20.0,
+                      "the reposition", stream)
+        gs.wait_sim_time(3.0, stream)
+        # BRAKE (17) is a hold that takes no sticks; LOITER again takes them
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 17, 0) == ml.MAV_RESULT_ACCEPTED
+        pulses[1] = 1000
+        stream.send()
+        holds_still(gs, 2.0, stream, HOLD_TOL_M)
+        pulses[1] = 1500
+        stream.send()
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, ARDUPILOT_LOITER, 0) == ml.MAV_RESULT_ACCEPTED
+
+        n_texts = len(gs.statustexts)
         pulses[1] = 1300
         stream.send()
         gs.wait_sim_time(1.5, stream)
-        gs.wait_sim_time(4.0)  # no repeats: timed out after RC_OVERRIDE_TIME (3 s)
-        assert any("RC override timed out: sticks centred" in t for t in gs.statustexts[n_texts:])
-        assert math.hypot(*speed_xy(gs)) < STILL_M_S and gs.latest["HEARTBEAT"].custom_mode == ARDUPILOT_LOITER
+        gs.wait_until(lambda: any("RC override timed out: sticks centred" in t for t in gs.statustexts[n_texts:]),
+                      60.0, "the override to time out")  # no repeats: RC_OVERRIDE_TIME on both clocks
+        wait_stopped(gs, lambda: None, 0, 1.0)
+        assert gs.latest["HEARTBEAT"].custom_mode == ARDUPILOT_LOITER
+        send_override(gs, [UINT16_MAX, UINT16_MAX, 1500])  # throttle only: the old pitch is forgotten
+        holds_still(gs, 2.0, lambda: send_override(gs, [UINT16_MAX, UINT16_MAX, 1500]), HOLD_TOL_M)
 
         pulses[1], pulses[2] = 1500, 1100
         stream.send()

@@ -13,7 +13,7 @@ from autopilot.commander import ACCEPTED, DENIED, FAILED, UNSUPPORTED
 from autopilot.gcs.mode_style import ARDUPILOT
 from autopilot.gcs.on_request import ON_REQUEST
 from autopilot.gcs.telemetry import STREAMS
-from autopilot.modes import ARDUPILOT_GUIDED, FlightMode, do_set_mode_style, mode_from_do_set_mode
+from autopilot.modes import ARDUPILOT_GUIDED, ARDUPILOT_LOITER, FlightMode, do_set_mode_style, mode_from_do_set_mode
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -39,7 +39,11 @@ def command(cmd_id: int) -> Callable[[Handler], Handler]:
 def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
     # param2 compared as a float: MAVSDK's plain arm and disarm send it as NaN ("not forced"), which int() refused
     if p[0] == 1.0:
-        return ap.commander.arm(ap.t, force=p[1] in (FORCE_DISARM_MAGIC, FORCE_ARM_MAGIC))
+        force = p[1] in (FORCE_DISARM_MAGIC, FORCE_ARM_MAGIC)
+        if not force and not ap.commander.status.armed and ap.manual.throttle_up(ap):
+            # ArduCopter's "Throttle too high": armed, the vehicle would leave the ground at once
+            return DENIED, "arming refused: throttle above its centre (the sticks would take off at once)"
+        return ap.commander.arm(ap.t, force=force)
     if p[0] == 0.0:
         return ap.commander.disarm(ap.t, force=p[1] == FORCE_DISARM_MAGIC)
     return DENIED, f"arm/disarm refused: param1 must be 0 or 1, got {p[0]}"
@@ -57,7 +61,10 @@ def do_set_mode(ap: Autopilot, p: Params) -> tuple[int, str]:
     if mode is None:
         return DENIED, f"mode refused: unknown mode {p[1]:.0f}/{p[2]:.0f}"
     guided = mode == FlightMode.OFFBOARD and (style == ARDUPILOT or int(p[1]) == ARDUPILOT_GUIDED and int(p[2]) == 0)
-    return ap.commander.set_mode(mode, ap.t, guided=guided)
+    result, reason = ap.commander.set_mode(mode, ap.t, guided=guided)
+    ap.manual.mode_requested(ap, result == ACCEPTED, mode == FlightMode.AUTO_LOITER and style == ARDUPILOT
+                             and int(p[1]) == ARDUPILOT_LOITER)
+    return result, reason
 
 
 @command(ml.MAV_CMD_NAV_TAKEOFF)

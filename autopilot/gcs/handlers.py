@@ -10,7 +10,7 @@ from autopilot.gcs.command_frames import command_int_xyz
 from autopilot.gcs.commands import COMMANDS
 from autopilot.gcs.setpoints import SetpointRejected, attitude_goal_from_message, position_goal_from_message
 from autopilot.guidance.goals import PositionGoal, propagate_attitude, propagate_position
-from autopilot.modes import ARDUPILOT_GUIDED, mode_from_set_mode_message
+from autopilot.modes import ARDUPILOT_GUIDED, ARDUPILOT_LOITER, mode_from_set_mode_message
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -83,6 +83,7 @@ def set_mode(ap: Autopilot, msg: Any) -> None:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"mode refused: unknown custom mode {msg.custom_mode}")
         return
     result, reason = ap.commander.set_mode(mode, ap.t, guided=int(msg.custom_mode) == ARDUPILOT_GUIDED)
+    ap.manual.mode_requested(ap, result == 0, int(msg.custom_mode) == ARDUPILOT_LOITER)
     if result != 0:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
 

@@ -4,33 +4,38 @@ Two inputs, as the two autopilots take them:
 
 * PX4's MANUAL_CONTROL (QGroundControl's joystick and virtual joystick, MAVSDK's manual_control plugin):
   x forward, y right, r yaw right in [-1000, 1000], z throttle read as PX4 reads it, 0-1000 with 500 the
-  centre (MAVLink allows down to -1000: below 0 is throttle at its bottom);
-  INT16_MAX marks an axis the sender does not use (read as centred). Lost after COM_RC_LOSS_T.
+  centre (MAVLink allows down to -1000: below 0 is throttle at its bottom); INT16_MAX marks an axis the
+  sender does not use (read as centred). Only for this system (``target``; 0 steers nothing, as in PX4).
 * ArduPilot's RC_CHANNELS_OVERRIDE (MAVProxy's `rc 3 1700`, DroneKit's ``vehicle.channels.overrides``):
   ArduCopter's default RCMAP, channel 1 roll, 2 pitch (a low pulse is nose down: forward), 3 throttle,
   4 yaw, 1000-2000 µs about 1500. A channel at 0 is released (centred here: there is no radio behind
-  it), at UINT16_MAX left as it was. Lost after RC_OVERRIDE_TIME (ArduPilot's 3 s: MAVProxy repeats
-  its overrides once a second).
+  it), at UINT16_MAX left as it was. Channels 5 and up (ArduCopter's mode switch) are not read.
 
-Where they fly: POSCTL (PX4's position mode; ArduCopter's POSHOLD), and LOITER when the station that
-sends them speaks ArduPilot's modes (ArduCopter's LOITER is a pilot's mode; PX4's Hold ignores sticks,
-as PX4 does without COM_RC_OVERRIDE, which is not implemented). Elsewhere (missions, GUIDED, offboard,
-RTL, landing) they are ignored, as both autopilots do outside their manual modes.
+Where they fly: POSCTL (PX4's position mode; ArduCopter's POSHOLD), and a pilot's LOITER: ArduCopter's LOITER
+(5) from a station that speaks ArduPilot's modes, with no mode request or hold since (Commander.mode_requests)
+and no activity of its own. PX4's Hold, BRAKE, a reposition, an orbit and the failsafes' holds take no sticks (PX4's
+COM_RC_OVERRIDE is not implemented), nor do missions, GUIDED, offboard, RTL and landings, as in both
+autopilots; nor does any mode while the estimator's GPS-loss failsafe flies.
 
-How (PX4's position mode, linear beyond the MPC_HOLD_DZ deadzone): the horizontal sticks are a velocity
-along and across the heading, full deflection MPC_VEL_MANUAL; the throttle above its centre a climb up to
-MPC_Z_VEL_MAX_UP, below it a descent up to MPC_Z_VEL_MAX_DN; the yaw stick a yaw rate up to MPC_MAN_Y_MAX.
-Sticks back in the centre: hold where the reference comes to a stop (its speed braked at its
-acceleration limit, not pulled back to where the sticks were let go). Armed on the ground, the throttle
-above its centre takes off (PX4's position mode and ArduCopter's LOITER both do); near the ground
-(below LAND_BELOW_M) a descent becomes the landing, touchdown disarms, and the throttle up again during
-it climbs away.
+How (PX4's position mode, linear beyond the MPC_HOLD_DZ deadzone), per axis: the horizontal sticks are a
+velocity along and across the heading (the attitude reference's), full deflection MPC_VEL_MANUAL; the
+throttle above its centre a climb up to MPC_Z_VEL_MAX_UP, below it a descent up to MPC_Z_VEL_MAX_DN; the yaw
+stick a yaw rate up to MPC_MAN_Y_MAX (and the attitude reference's own rate limit). The navigator's reference
+caps every speed at its own limits (GUID_MAX_SPD). A stick back in the centre brakes that axis (its goal
+rides with the reference at a rate of zero: nothing pulls it back to where the stick was let go) and locks
+it where it stopped. Armed on the ground, the throttle above its centre takes off, straight up until
+LAND_BELOW_M above the ground; arming is refused while the throttle is above its centre (ArduCopter's
+"Throttle too high"), unless forced. Below LAND_BELOW_M the throttle down lands (descent at MPC_LAND_SPEED,
+touchdown disarms); the throttle centred during that landing stops it and holds, up climbs away.
 
-Loss (the choice here, written down): a MANUAL_CONTROL stream that stops while it flies POSCTL switches to
-Hold (AUTO.LOITER), announced, where PX4 would hold and then return (NAV_RCL_ACT); an RC override that
-times out centres the sticks (the vehicle holds), as ArduPilot returns a timed-out channel to a radio
-that here is not there. An airframe that cannot hover takes no sticks: POSCTL and LOITER are refused
-there (it circles), and PX4's orbit-mode stick adjustments are not implemented.
+Loss, on both clocks (vehicle time and the station's: vehicle time runs ahead of a joystick at --speed N):
+MANUAL_CONTROL silent for COM_RC_LOSS_T while it flies POSCTL switches to Hold (AUTO.LOITER), announced, where
+PX4 would hold and then return (NAV_RCL_ACT); an RC override silent for RC_OVERRIDE_TIME (ArduPilot's 3 s:
+MAVProxy repeats its overrides once a second) centres the sticks (the vehicle holds) and forgets its
+channels, as ArduPilot drops a timed-out override. A landing under way goes on. POSCTL can be selected
+without any sticks (it holds; PX4 refuses it without manual control). An airframe that cannot hover takes no
+sticks: POSCTL and LOITER are refused there (it circles), and PX4's orbit-mode stick adjustments are not
+implemented.
 
 Bad input is refused with a STATUSTEXT (one a second at most) and changes nothing: a MANUAL_CONTROL
 with an axis outside its range (the whole message), an override pulse outside 800-2200 µs (that channel;
@@ -42,12 +47,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from autopilot.gcs.handlers import for_us, handles
-from autopilot.gcs.mode_style import ARDUPILOT
+from autopilot.gcs.handlers import handles
 from autopilot.gcs.tick_hooks import tick_hook
-from autopilot.guidance.goals import PositionGoal
+from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.modes import FlightMode
-from autopilot.types import Vec3
 from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
@@ -58,6 +61,8 @@ UINT16_MAX = 65535  # RC_CHANNELS_OVERRIDE: leave this channel as it is
 RC_RELEASE = 0  # RC_CHANNELS_OVERRIDE: give this channel back (to a radio: none here)
 PWM_MIN, PWM_MAX, PWM_MID = 1000, 2000, 1500
 PWM_ACCEPTED = (800, 2200)  # beyond this a pulse is no stick (a radio's end points are within it)
+STOPPED_M_S = 0.05  # an axis braking to a stop locks its position below this speed
+STOPPED_RAD_S = 0.02  # and the yaw below this rate
 LAND_BELOW_M = 0.5  # height above the ground below which a descent on the sticks becomes the landing
 NOTICE_INTERVAL_S = 1.0
 MANUAL_CONTROL, RC_OVERRIDE = "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE"
@@ -128,7 +133,7 @@ def shaped(v: float, deadzone: float) -> float:
 
 
 class ManualControl:
-    """The latest sticks, where they came from, and the limits they are flown with."""
+    """The latest sticks, where they came from, the limits they are flown with, and what they fly now."""
 
     def __init__(self, max_speed_m_s: float, climb_m_s: float, descent_m_s: float) -> None:
         self.vel_manual = max_speed_m_s  # MPC_VEL_MANUAL
@@ -138,22 +143,35 @@ class ManualControl:
         self.deadzone = 0.1  # MPC_HOLD_DZ
         self.loss_s = {MANUAL_CONTROL: 0.5, RC_OVERRIDE: 3.0}  # COM_RC_LOSS_T, RC_OVERRIDE_TIME
         self.sticks = CENTRED
-        self.source: str | None = None  # which input the sticks came from last (None: never any)
-        self.heard_t = -math.inf
-        self.from_ardupilot_station = False
+        self.source: str | None = None  # which input the sticks came from last (None: none now)
+        self.heard_t = -math.inf  # vehicle time of the last one
+        self.heard_wall = -math.inf  # and the station's clock (Failsafes.wall_clock)
         self.pulses: list[int | None] = [None] * 4
-        self.target: list[float] | None = None  # the position the sticks fly (None: they fly nothing now)
-        self.last_vel = [0.0, 0.0, 0.0]  # the sticks' velocity of the last tick (NED, m/s)
+        # the commander's mode request count just after ArduCopter's LOITER (5) was accepted from a station
+        # speaking ArduPilot's modes (-1: none): while no other mode request or hold came since, it is a pilot's
+        # LOITER, which takes sticks (PX4's Hold, BRAKE, a reposition, an orbit, a failsafe's hold do not)
+        self.loiter_request = -1
+        # what the sticks fly, per axis (north, east, down, yaw): the target, and whether the axis is still
+        # braking to a stop (its target rides with the reference) or locked where it stopped
+        self.active = False
+        self.target = [0.0, 0.0, 0.0, 0.0]
+        self.braking = [False, False, False, False]
         self.lost_announced = False
         self.last_notice_t = -math.inf
         self.refused = 0
 
-    def fresh(self, t: float) -> bool:
-        return self.source is not None and t - self.heard_t <= self.loss_s[self.source]
+    def fresh(self, t: float, wall: float) -> bool:
+        """Heard within its loss time on either clock: vehicle time runs ahead of a joystick's (--speed N)."""
+        if self.source is None:
+            return False
+        limit = self.loss_s[self.source]
+        return t - self.heard_t <= limit or wall - self.heard_wall <= limit
 
-    def heard(self, ap: Autopilot, msg: Any, source: str, sticks: Sticks) -> None:
-        self.sticks, self.source, self.heard_t = sticks, source, ap.t
-        self.from_ardupilot_station = ap.mode_styles.style(msg) == ARDUPILOT
+    def heard(self, ap: Autopilot, source: str, sticks: Sticks) -> None:
+        if source == MANUAL_CONTROL:
+            self.pulses = [None] * 4  # an override that comes back later starts from the centre
+        self.sticks, self.source = sticks, source
+        self.heard_t, self.heard_wall = ap.t, ap.commander.failsafes.wall_clock()
         self.lost_announced = False
 
     def refuse(self, ap: Autopilot, reason: str) -> None:
@@ -162,22 +180,36 @@ class ManualControl:
             self.last_notice_t = ap.t
             ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
 
+    def mode_requested(self, ap: Autopilot, accepted: bool, arducopter_loiter: bool) -> None:
+        """A station's mode request (DO_SET_MODE, SET_MODE) was answered: a pilot's LOITER or not."""
+        if accepted and arducopter_loiter:
+            self.loiter_request = ap.commander.mode_requests
+
+    def pilot_loiter(self, ap: Autopilot) -> bool:
+        c = ap.commander
+        return c.status.mode == FlightMode.AUTO_LOITER and c.mode_requests == self.loiter_request
+
+    def throttle_up(self, ap: Autopilot) -> bool:
+        """The sticks are live in a mode that flies them, the throttle above its centre (arming is refused)."""
+        return (self.fresh(ap.t, ap.commander.failsafes.wall_clock()) and flies_sticks(ap)
+                and shaped(self.sticks.up, self.deadzone) > 0.0)
+
 
 @handles("MANUAL_CONTROL")
 def manual_control(ap: Autopilot, msg: Any) -> None:
-    if int(msg.target) not in (0, ap.sysid):
+    if int(msg.target) != ap.sysid:  # as PX4: a joystick steers the system it names, never every one
         return
     try:
         sticks = sticks_from_manual_control(msg)
     except StickRefused as e:
         ap.manual.refuse(ap, str(e))
         return
-    ap.manual.heard(ap, msg, MANUAL_CONTROL, sticks)
+    ap.manual.heard(ap, MANUAL_CONTROL, sticks)
 
 
 @handles("RC_CHANNELS_OVERRIDE")
 def rc_channels_override(ap: Autopilot, msg: Any) -> None:
-    if not for_us(ap, msg):
+    if int(msg.target_system) != ap.sysid or int(msg.target_component) not in (0, ap.compid):
         return
     m = ap.manual
     pulses, refused, taken = override_pulses(msg, m.pulses)
@@ -186,44 +218,37 @@ def rc_channels_override(ap: Autopilot, msg: Any) -> None:
     if not taken:
         return  # nothing taken (all refused, or all "leave as it is"): the sticks and their age stay
     m.pulses = pulses
-    if all(p is None for p in pulses):  # every stick given back: no override any more
+    if all(p is None for p in pulses):  # every stick given back: no override any more (centred: they hold)
         m.sticks, m.source = CENTRED, None
         return
-    m.heard(ap, msg, RC_OVERRIDE, sticks_from_pulses(pulses))
+    m.heard(ap, RC_OVERRIDE, sticks_from_pulses(pulses))
 
 
-def _flies_sticks(ap: Autopilot) -> bool:
-    mode = ap.commander.status.mode
-    m = ap.manual
-    return mode == FlightMode.POSCTL or (mode == FlightMode.AUTO_LOITER and m.from_ardupilot_station)
-
-
-def _stopping_point(ap: Autopilot, axis: int) -> float:
-    """Where the position reference stops on this axis when braked at its acceleration limit from its speed now."""
-    ax = ap.navigator.pos_ref.axes[axis]
-    return ax.p + ax.v * abs(ax.v) / (2.0 * ax.a_max)
-
-
-def _hold_target(ap: Autopilot) -> Vec3:
-    """The target with every axis the sticks were moving along put where that axis comes to a stop."""
-    m = ap.manual
-    target = list(m.target) if m.target is not None else [_stopping_point(ap, i) for i in range(3)]
-    for i in range(3):
-        if m.last_vel[i] != 0.0:
-            target[i] = _stopping_point(ap, i)
-    return (target[0], target[1], target[2])
+def flies_sticks(ap: Autopilot) -> bool:
+    """The mode takes sticks: POSCTL, or a pilot's LOITER with no activity of its own (a reposition, an orbit),
+    on an airframe that hovers, on a GPS fix (the estimator's failsafe flies a GPS loss)."""
+    c = ap.commander
+    mode = c.status.mode
+    if not ap.airframe.capabilities.hover or c.estimator_failsafe.gps_lost:
+        return False
+    if mode == FlightMode.POSCTL:
+        return True
+    return ap.manual.pilot_loiter(ap) and c.activity is None
 
 
 def _on_loss(ap: Autopilot) -> None:
-    """Announced once, where the sticks were flying the vehicle: nothing else changes where they were not."""
+    """Once, where the sticks were flying the vehicle in the air: a landing goes on; POSCTL on MANUAL_CONTROL
+    switches to Hold; an override's sticks centre (and its channels go back to the centre)."""
     m = ap.manual
-    if m.lost_announced or m.source is None:
-        return
     m.lost_announced = True
+    if m.source == RC_OVERRIDE:
+        m.pulses = [None] * 4  # ArduPilot drops a timed-out override: a later partial one starts from the centre
     c = ap.commander
-    if not (c.status.armed and _flies_sticks(ap) and ap.airframe.capabilities.hover):
+    if not (c.status.armed and c.status.flying):
         return
-    if m.source == MANUAL_CONTROL and c.status.mode == FlightMode.POSCTL and c.status.flying:
+    if c.landing:
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, "manual control lost: landing continues")
+    elif m.source == MANUAL_CONTROL and c.status.mode == FlightMode.POSCTL:
         c.hold(ap.t, ap.state)  # Hold, at the reference (PX4 would return after its delay: NAV_RCL_ACT)
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, "manual control lost: holding position (Hold)")
     else:
@@ -233,20 +258,26 @@ def _on_loss(ap: Autopilot) -> None:
 
 @tick_hook
 def fly_sticks(ap: Autopilot) -> None:
-    """Once per tick: the sticks as the navigator's goal where the mode flies them (see the module's text)."""
+    """Once per tick: the sticks as the navigator's goals where the mode flies them (see the module's text)."""
     m = ap.manual
-    fresh = m.fresh(ap.t)
-    if not fresh:
-        _on_loss(ap)
     c = ap.commander
     st = c.status
-    if not (fresh and st.armed and _flies_sticks(ap) and ap.airframe.capabilities.hover):
-        if m.target is not None and st.flying and not c.landing and _flies_sticks(ap):
-            ap.navigator.set_position_goal(PositionGoal(_hold_target(ap), None, None, None, None))
-        m.target = None
+    if st.mode != FlightMode.AUTO_LOITER:
+        m.loiter_request = -1  # left LOITER (a failsafe may set a mode directly): a later hold is no pilot's
+    if not flies_sticks(ap):
+        m.active = False
         return
+    fresh = m.fresh(ap.t, c.failsafes.wall_clock())
+    if not fresh and m.source is not None and not m.lost_announced:
+        _on_loss(ap)
+        if not flies_sticks(ap):
+            m.active = False
+            return
+    if not st.armed:
+        m.active = False
+        return
+    s = m.sticks if fresh else CENTRED
     dz = m.deadzone
-    s = m.sticks
     fwd, right, up, yaw = shaped(s.forward, dz), shaped(s.right, dz), shaped(s.up, dz), shaped(s.yaw, dz)
     state = ap.state
     nav = ap.navigator
@@ -254,34 +285,53 @@ def fly_sticks(ap: Autopilot) -> None:
         if up <= 0.0:
             return  # armed on the ground, throttle not above its centre: motors stay stopped
         c.lift_off(state)
+        m.active = False
     if c.landing:
-        if up <= 0.0:
-            return  # the landing the sticks asked for goes on
-        c.landing = False  # throttle up during it: climb away
+        if up < 0.0:
+            return  # the landing the throttle asked for goes on
+        c.landing = False  # throttle centred (hold) or up (climb away): no landing any more
         nav.set_vertical_speed_limit(None)
-    if up < 0.0 and c.height(state) < LAND_BELOW_M:
-        c.begin_land(state)
-        m.target = None
-        return
-    heading = nav.attitude_goal.euler[2]
+        m.active = False
+    near_ground = c.height(state) < LAND_BELOW_M
+    if near_ground:
+        if up < 0.0:
+            c.begin_land(state)
+            m.active = False
+            return
+        fwd = right = 0.0  # straight up until clear of the ground, as PX4's take-off in position mode
+    _fly(ap, fwd, right, up, yaw)
+
+
+def _fly(ap: Autopilot, fwd: float, right: float, up: float, yaw: float) -> None:
+    """Per axis, as PX4's position mode: a deflected stick is a rate (the target rides one tick ahead of the
+    reference, the rate fed forward: no lag builds up to be caught up by overshooting it); a centred one brakes
+    (the target rides with the reference, the rate goal zero: nothing pulls it back) and locks where it stopped
+    (no drift, as a velocity of zero alone would have)."""
+    m = ap.manual
+    nav = ap.navigator
+    refs = [*nav.pos_ref.axes, nav.att_ref[2]]
+    if not m.active:
+        m.target = [ax.p for ax in refs]
+        m.braking = [True, True, True, True]
+        m.active = True
+    heading = refs[3].p
     ch, sh = math.cos(heading), math.sin(heading)
     v_fwd, v_right = fwd * m.vel_manual, right * m.vel_manual
-    v_down = -up * (m.vel_up if up > 0.0 else m.vel_down)
-    vel = [v_fwd * ch - v_right * sh, v_fwd * sh + v_right * ch, v_down]
-    # per axis, as PX4's position mode: a deflected stick is a velocity (the target rides one tick ahead of
-    # the reference, the velocity fed forward: no lag builds up to be caught up by overshooting the speed), a
-    # centred one holds where that axis came to a stop (it does not drift as a velocity of zero would)
-    if m.target is None:
-        m.target = [_stopping_point(ap, i) for i in range(3)]
-        m.last_vel = [0.0, 0.0, 0.0]
-    target = m.target
-    axes = nav.pos_ref.axes
-    for i in range(3):
-        if vel[i] != 0.0:
-            target[i] = axes[i].p + vel[i] * ap.dt
-        elif m.last_vel[i] != 0.0:
-            target[i] = _stopping_point(ap, i)
-    m.last_vel = vel
-    moving = any(v != 0.0 for v in vel)
-    nav.set_position_goal(PositionGoal((target[0], target[1], target[2]), (vel[0], vel[1], vel[2]) if moving else None,
-                                       None, None, math.radians(yaw * m.yaw_rate_deg_s)))
+    yaw_rate_max = min(math.radians(m.yaw_rate_deg_s), refs[3].v_max)  # the attitude reference's own limit
+    rates = [v_fwd * ch - v_right * sh, v_fwd * sh + v_right * ch,
+             -up * (m.vel_up if up > 0.0 else m.vel_down), yaw * yaw_rate_max]
+    target, braking = m.target, m.braking
+    for i in range(4):
+        ax = refs[i]
+        if rates[i] != 0.0:
+            target[i] = ax.p + rates[i] * ap.dt
+            braking[i] = True
+        elif braking[i]:
+            target[i] = ax.p
+            braking[i] = abs(ax.v) > (STOPPED_RAD_S if i == 3 else STOPPED_M_S)
+    moving = any(rates[i] != 0.0 or braking[i] for i in range(3))
+    nav.set_position_goal(PositionGoal((target[0], target[1], target[2]),
+                                       (rates[0], rates[1], rates[2]) if moving else None, None, None, None))
+    roll, pitch, _ = nav.attitude_goal.euler
+    turning = rates[3] != 0.0 or braking[3]
+    nav.set_attitude_goal(AttitudeGoal((roll, pitch, target[3]), (0.0, 0.0, rates[3]) if turning else None))
