@@ -32,6 +32,7 @@ from autopilot.guidance.circle_motion import make_circle_motion
 from autopilot.guidance.goals import AttitudeGoal, PositionGoal
 from autopilot.guidance.navigator import Navigator
 from autopilot.health import HealthMonitor
+from autopilot.mission.fence import Geofence
 from autopilot.mission.legs import Speeds, fly_to
 from autopilot.mission.service import MissionService
 from autopilot.modes import FlightMode
@@ -84,6 +85,8 @@ class Autopilot:
         self.last_truth: Any = None  # the simulator's TRI_LOCAL_TRUTH, relayed to ground stations
         self.last_gps: Any = None  # the simulator's HIL_GPS: GPS_RAW_INT (gcs/gps_telemetry.py)
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
+        self.fence = Geofence(self)  # the uploaded geofence and its breach action (mission/fence.py)
+        self.terminated = False  # flight termination (gcs/commands.py terminate): no arming until a restart
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
         self.telemetry = TelemetryScheduler()
         self.counters: Counter[str] = Counter()

@@ -76,6 +76,9 @@ class Commander:
         # counts the accepted mode requests and holds (set_mode, hold): what a mode's owner saw last tells it
         # whether anyone asked for something else since (a pilot's LOITER: gcs/manual_control.py)
         self.mode_requests = 0
+        # a return never climbs above this height above home (0: no limit): the geofence's GF_MAX_VER_DIST less
+        # a margin (mission/fence.py), as PX4's RTL keeps inside the geofence's height
+        self.return_ceiling_m = 0.0
         self.mode_entries: dict[FlightMode, ModeEntry] = {}
         self.guided = False  # OFFBOARD entered as ArduPilot's GUIDED (see set_mode)
         self.guided_climb = False  # a take-off flown in GUIDED, which stays GUIDED (ArduPilot's habit)
@@ -303,6 +306,12 @@ class Commander:
         x, y, _ = s.pos_ned
         self.nav.set_vertical_speed_limit(self.takeoff_speed)
         self.nav.set_position_goal(PositionGoal((x, y, -alt), None, None, None, None))
+
+    def return_altitude(self, z_ned: float, min_altitude_m: float) -> float:
+        """The NED z a return flies at from z_ned: the current height or the RTL minimum, whichever is higher,
+        but below the return ceiling (descending to it first where above it)."""
+        z = min(z_ned, -min_altitude_m)
+        return max(z, -self.return_ceiling_m) if self.return_ceiling_m > 0.0 else z
 
     def lift_off(self, state: VehicleState) -> None:
         """Armed on the ground: start flying the goals set, the references from where the vehicle is now (not

@@ -62,15 +62,16 @@ class MissionInbox:
         self.gs.listeners.remove(self._on)
 
 
-def item_message(gs: GroundStation, seq: int, item: PlanItem, as_int: bool) -> Any:
+def item_message(gs: GroundStation, seq: int, item: PlanItem, as_int: bool,
+                 mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> Any:
     p1, p2, p3, p4 = item.params
     args = (gs.target_system, gs.target_component, seq, item.frame, item.command, int(seq == 0), item.autocontinue,
             p1, p2, p3, p4)
     if not as_int:
-        return ml.MAVLink_mission_item_message(*args, item.x, item.y, item.z, ml.MAV_MISSION_TYPE_MISSION)
+        return ml.MAVLink_mission_item_message(*args, item.x, item.y, item.z, mission_type)
     scale = 1e7 if item.frame in GLOBAL_FRAMES else 1e4 if item.frame == ml.MAV_FRAME_LOCAL_NED else 1.0
     x, y = (0 if math.isnan(v) else int(round(v * scale)) for v in (item.x, item.y))
-    return ml.MAVLink_mission_item_int_message(*args, x, y, item.z, ml.MAV_MISSION_TYPE_MISSION)
+    return ml.MAVLink_mission_item_int_message(*args, x, y, item.z, mission_type)
 
 
 def _ack_error(gs: GroundStation, what: str, code: int) -> GcsError:
@@ -78,13 +79,14 @@ def _ack_error(gs: GroundStation, what: str, code: int) -> GcsError:
     return GcsError(f"{what}: {MISSION_RESULTS.get(code, code)} {reason}".strip())
 
 
-def upload(gs: GroundStation, items: list[PlanItem], force_item_messages: bool = False) -> None:
-    """Upload items (MISSION_ITEM_INT, or MISSION_ITEM with force_item_messages); raises on refusal."""
+def upload(gs: GroundStation, items: list[PlanItem], force_item_messages: bool = False,
+           mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> None:
+    """Upload items (MISSION_ITEM_INT, or MISSION_ITEM with force_item_messages) of a mission, or of a geofence
+    (mission_type FENCE); raises on refusal."""
     inbox = MissionInbox(gs)
     try:
         def send_count() -> None:
-            gs.conn.mav.mission_count_send(gs.target_system, gs.target_component, len(items),
-                                           ml.MAV_MISSION_TYPE_MISSION)
+            gs.conn.mav.mission_count_send(gs.target_system, gs.target_component, len(items), mission_type)
 
         gs.statustexts.clear()
         send_count()
@@ -107,7 +109,7 @@ def upload(gs: GroundStation, items: list[PlanItem], force_item_messages: bool =
             if not 0 <= seq < len(items):
                 raise GcsError(f"mission upload: vehicle asked for item {seq} of {len(items)}")
             as_int = msg.get_type() == "MISSION_REQUEST_INT" and not force_item_messages
-            gs.conn.mav.send(item_message(gs, seq, items[seq], as_int))
+            gs.conn.mav.send(item_message(gs, seq, items[seq], as_int, mission_type))
     finally:
         inbox.close()
 
@@ -116,12 +118,12 @@ def _is_item(seq: int) -> Callable[[Any], bool]:
     return lambda m: m.get_type() == "MISSION_ITEM_INT" and int(m.seq) == seq
 
 
-def download(gs: GroundStation) -> list[PlanItem]:
+def download(gs: GroundStation, mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> list[PlanItem]:
     inbox = MissionInbox(gs)
     try:
         count_msg = None
         for _ in range(RETRIES):
-            gs.conn.mav.mission_request_list_send(gs.target_system, gs.target_component, ml.MAV_MISSION_TYPE_MISSION)
+            gs.conn.mav.mission_request_list_send(gs.target_system, gs.target_component, mission_type)
             count_msg = inbox.next(TIMEOUT_S, lambda m: m.get_type() == "MISSION_COUNT")
             if count_msg is not None:
                 break
@@ -131,8 +133,7 @@ def download(gs: GroundStation) -> list[PlanItem]:
         for seq in range(int(count_msg.count)):
             got = None
             for _ in range(RETRIES):
-                gs.conn.mav.mission_request_int_send(gs.target_system, gs.target_component, seq,
-                                                     ml.MAV_MISSION_TYPE_MISSION)
+                gs.conn.mav.mission_request_int_send(gs.target_system, gs.target_component, seq, mission_type)
                 got = inbox.next(TIMEOUT_S, _is_item(seq))
                 if got is not None:
                     break
@@ -141,18 +142,17 @@ def download(gs: GroundStation) -> list[PlanItem]:
             scale = 1e7 if got.frame in GLOBAL_FRAMES else 1e4 if got.frame == ml.MAV_FRAME_LOCAL_NED else 1.0
             items.append(PlanItem(int(got.frame), int(got.command), (got.param1, got.param2, got.param3, got.param4),
                                   got.x / scale, got.y / scale, got.z, int(got.autocontinue)))
-        gs.conn.mav.mission_ack_send(gs.target_system, gs.target_component, ml.MAV_MISSION_ACCEPTED,
-                                     ml.MAV_MISSION_TYPE_MISSION)
+        gs.conn.mav.mission_ack_send(gs.target_system, gs.target_component, ml.MAV_MISSION_ACCEPTED, mission_type)
         return items
     finally:
         inbox.close()
 
 
-def clear(gs: GroundStation) -> None:
+def clear(gs: GroundStation, mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> None:
     inbox = MissionInbox(gs)
     try:
         for _ in range(RETRIES):
-            gs.conn.mav.mission_clear_all_send(gs.target_system, gs.target_component, ml.MAV_MISSION_TYPE_MISSION)
+            gs.conn.mav.mission_clear_all_send(gs.target_system, gs.target_component, mission_type)
             ack = inbox.next(TIMEOUT_S, lambda m: m.get_type() == "MISSION_ACK")
             if ack is not None:
                 if ack.type != ml.MAV_MISSION_ACCEPTED:

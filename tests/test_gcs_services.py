@@ -168,13 +168,14 @@ def test_request_message_answers_after_the_ack():
     must = (ml.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | ml.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
             | ml.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | ml.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
             | ml.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
-    never = (ml.MAV_PROTOCOL_CAPABILITY_FTP | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    never = (ml.MAV_PROTOCOL_CAPABILITY_FTP
              | ml.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
              | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT)
     assert av.capabilities & must == must and not av.capabilities & never
     assert av.flight_sw_version >> 8 != 0 and av.uid != 0
     missions = all(m in HANDLERS for m in ("MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_ITEM_INT"))
     assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT) == missions
+    assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE) == missions  # (mission/fence.py)
 
 
 def test_version_encoding():
@@ -206,7 +207,7 @@ def test_component_metadata_is_refused_quietly(msg_id):
     assert not of(msgs, "STATUSTEXT")
 
 
-@pytest.mark.parametrize("cmd", [ml.MAV_CMD_DO_FENCE_ENABLE, ml.MAV_CMD_PREFLIGHT_CALIBRATION,
+@pytest.mark.parametrize("cmd", [ml.MAV_CMD_DO_MOTOR_TEST, ml.MAV_CMD_PREFLIGHT_CALIBRATION,
                                  ml.MAV_CMD_REQUEST_CAMERA_INFORMATION, 31999])
 def test_every_unsupported_command_gets_unsupported(cmd):
     assert ack_result(Bench().command(cmd, 1), cmd) == ml.MAV_RESULT_UNSUPPORTED
@@ -266,6 +267,29 @@ def test_arm_and_disarm_as_mavsdk_sends_them_and_forced_arming():
         assert ack_result(msgs, arm) == ml.MAV_RESULT_ACCEPTED and b.ap.commander.status.armed, magic
         assert any("forced" in m.text for m in of(msgs, "STATUSTEXT"))
         assert ack_result(b.command(arm, 0, 21196), arm) == ml.MAV_RESULT_ACCEPTED
+
+
+def test_no_onboard_logs_is_said_at_once_and_termination_latches():
+    """LOG_REQUEST_LIST gets the one LOG_ENTRY of "no logs" (id 0, num_logs 0; QGC and MAVSDK retried into a
+    time-out); LOG_REQUEST_DATA an empty LOG_DATA. MAV_CMD_DO_FLIGHTTERMINATION stops the motors and arming is
+    refused until a restart, forced or not; param1 0 terminates nothing."""
+    b = Bench()
+    b.send(ml.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    (entry,) = of(b.tick(), "LOG_ENTRY")
+    assert (entry.id, entry.num_logs, entry.size) == (0, 0, 0)
+    b.send(ml.MAVLink_log_request_data_message(1, 1, 3, 0, 90))
+    (data,) = of(b.tick(), "LOG_DATA")
+    assert data.id == 3 and data.count == 0
+    b.tick(10)
+    arm, term = ml.MAV_CMD_COMPONENT_ARM_DISARM, ml.MAV_CMD_DO_FLIGHTTERMINATION
+    assert ack_result(b.command(arm, 1), arm) == ml.MAV_RESULT_ACCEPTED
+    assert ack_result(b.command(term, 0), term) == ml.MAV_RESULT_ACCEPTED and b.ap.commander.status.armed
+    msgs = b.command(term, 1)
+    assert ack_result(msgs, term) == ml.MAV_RESULT_ACCEPTED and not b.ap.commander.status.armed
+    assert any("flight terminated" in m.text for m in of(msgs, "STATUSTEXT"))
+    for magic in (0, 21196):
+        assert ack_result(b.command(arm, 1, magic), arm) == ml.MAV_RESULT_DENIED
+    assert not b.ap.commander.status.armed
 
 
 def test_gps_raw_int_reports_the_receivers_fix_and_its_loss():

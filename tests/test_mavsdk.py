@@ -18,10 +18,12 @@ from typing import Any
 import mavsdk  # a dev dependency: CI must fail, not skip, when it is missing
 import pytest
 from airframe_sets import HOVER_AIRFRAMES
-from mavsdk.plugins.action import Action
+from mavsdk.plugins import geofence as gf
+from mavsdk.plugins.action import Action, ActionError
+from mavsdk.plugins.log_files import LogFiles, LogFilesError
 from mavsdk.plugins.manual_control import ManualControl, ManualControlError
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
-from mavsdk.plugins.offboard import Offboard, PositionNedYaw
+from mavsdk.plugins.offboard import Offboard, PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import FixType, Telemetry
 
@@ -223,4 +225,60 @@ def test_mavsdk_manual_control_flies_position_mode(airframe):
             manual.start_altitude_control()
         action.land()
         gs.wait_until(lambda: not tel.armed(), 60.0, "landing and disarm", stream)
+        assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):
+    """MAVSDK's geofence plugin (it was refused: "mission type 1 unsupported"): a 6 m square inclusion and a
+    circle exclusion uploaded, downloaded back; goto_location 8 m north refused; offboard north through it holds
+    at the fence (PX4's default GF_ACTION, hold); clear_geofence takes the geofence out of SYS_STATUS and the
+    goto is flown. Then log_files' empty list and action.terminate."""
+    with mavsdk_flight(airframe, 24, Telemetry, Action, gf.Geofence, LogFiles, Offboard) as (sil, gs, plugins):
+        tel, action, fence, logs, offboard = plugins
+        gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
+                      and tel.health().is_armable, 20.0, "MAVSDK health")
+
+        def point(n: float, e: float) -> gf.Point:
+            lat, lon, _ = local_to_global(HOME, (n, e, 0.0))
+            return gf.Point(lat, lon)
+
+        square = gf.Polygon([point(-3, -3), point(3, -3), point(3, 3), point(-3, 3)], gf.FenceType.INCLUSION)
+        hole = gf.Circle(point(-2.0, -2.0), 0.5, gf.FenceType.EXCLUSION)
+        fence.upload_geofence(gf.GeofenceData([square], [hole]))
+        back = fence.download_geofence()
+        assert len(back.polygons) == 1 and len(back.polygons[0].points) == 4 and len(back.circles) == 1
+        assert back.circles[0].radius == pytest.approx(0.5) and back.circles[0].fence_type == gf.FenceType.EXCLUSION
+        geofence_bit = ml.MAV_SYS_STATUS_GEOFENCE
+        gs.wait_until(lambda: gs.latest["SYS_STATUS"].onboard_control_sensors_present & geofence_bit, 3.0,
+                      "the geofence in SYS_STATUS")
+
+        action.arm()
+        action.takeoff()
+        gs.wait_until(lambda: tel.in_air() and gs.px4_mode == (4, 3) and abs(gs.position()[2] + 2.0) < 0.3, 30.0,
+                      "MAVSDK take-off to finish")
+        lat, lon, alt = local_to_global(HOME, (8.0, 0.0, -2.0))
+        with pytest.raises(ActionError):
+            action.goto_location(lat, lon, alt, math.nan)  # a target outside: refused, as PX4's navigator
+        velocity = VelocityNedYaw(1.0, 0.0, 0.0, 0.0)  # north in offboard, through the fence
+        offboard.set_velocity_ned(velocity)
+        offboard.start()
+        stream = SetpointStream(gs, lambda _t: offboard.set_velocity_ned(velocity), 20.0)
+        gs.wait_until(lambda: any("geofence breached" in t for t in gs.statustexts), 20.0, "the breach", stream)
+        gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "Hold after the breach", stream)  # OFFBOARD gave way
+        gs.wait_sim_time(3.0, stream)
+        assert abs(gs.position()[0] - 3.0) < 0.6, gs.position()
+
+        fence.clear_geofence()
+        gs.wait_until(lambda: not gs.latest["SYS_STATUS"].onboard_control_sensors_present & geofence_bit, 3.0,
+                      "no geofence in SYS_STATUS")
+        action.goto_location(lat, lon, alt, math.nan)  # no fence any more: flown
+        gs.wait_until(lambda: near(gs, (8.0, 0.0, -2.0), 0.3), 30.0, "the point beyond the old fence")
+        with pytest.raises(LogFilesError, match="NO_LOGFILES"):  # none, said at once (it retried into a TIMEOUT)
+            logs.get_entries()
+
+        action.terminate()  # MAV_CMD_DO_FLIGHTTERMINATION (it was UNSUPPORTED): motors off where it is
+        gs.wait_until(lambda: not gs.armed and gs.position()[2] > -0.3, 10.0, "the fall after the termination")
+        with pytest.raises(ActionError):
+            action.arm()  # latched until a restart, as PX4's
         assert sil.alive()

@@ -158,7 +158,8 @@ def test_commands_in_wrong_state_are_refused(airframe):
             == ml.MAV_RESULT_TEMPORARILY_REJECTED  # not armed
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ml.MAV_RESULT_DENIED  # no setpoints yet
         assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 1, 0) == ml.MAV_RESULT_DENIED  # MANUAL: no such mode here
-        assert gs.command(ml.MAV_CMD_DO_FENCE_ENABLE, 1) == ml.MAV_RESULT_UNSUPPORTED
+        assert gs.command(ml.MAV_CMD_DO_MOTOR_TEST, 1) == ml.MAV_RESULT_UNSUPPORTED
+        assert gs.command(ml.MAV_CMD_DO_FENCE_ENABLE, 3) == ml.MAV_RESULT_DENIED  # 0 or 1 only
         assert gs.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 7) == ml.MAV_RESULT_DENIED
         assert any("arm first" in s for s in gs.statustexts)
         assert not gs.armed and sil.alive()

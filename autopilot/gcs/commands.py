@@ -39,14 +39,35 @@ def command(cmd_id: int) -> Callable[[Handler], Handler]:
 def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
     # param2 compared as a float: MAVSDK's plain arm and disarm send it as NaN ("not forced"), which int() refused
     if p[0] == 1.0:
+        if ap.terminated and not ap.commander.status.armed:
+            return DENIED, "arming refused: the flight was terminated (restart the autopilot)"
         force = p[1] in (FORCE_DISARM_MAGIC, FORCE_ARM_MAGIC)
         if not force and not ap.commander.status.armed and ap.manual.throttle_up(ap):
             # ArduCopter's "Throttle too high": armed, the vehicle would leave the ground at once
             return DENIED, "arming refused: throttle above its centre (the sticks would take off at once)"
+        why = "" if force or ap.commander.status.armed else ap.fence.arming_refusal(ap)
+        if why:
+            return DENIED, why
         return ap.commander.arm(ap.t, force=force)
     if p[0] == 0.0:
         return ap.commander.disarm(ap.t, force=p[1] == FORCE_DISARM_MAGIC)
     return DENIED, f"arm/disarm refused: param1 must be 0 or 1, got {p[0]}"
+
+
+def terminate(ap: Autopilot, why: str) -> None:
+    """Flight termination, as PX4's: the motors stop wherever the vehicle is, and it stays disarmed until the
+    autopilot restarts (PX4 needs a reboot; here that is a new tri-sil)."""
+    ap.terminated = True
+    ap.commander.emergency_disarm(ml.MAV_SEVERITY_CRITICAL, f"{why}: flight terminated, motors off (restart to arm)")
+
+
+@command(ml.MAV_CMD_DO_FLIGHTTERMINATION)
+def do_flight_termination(ap: Autopilot, p: Params) -> tuple[int, str]:
+    """param1 above 0.5 terminates (MAVSDK's action.terminate); below it there is nothing to undo."""
+    if not p[0] > 0.5:
+        return ACCEPTED, ""
+    terminate(ap, "MAV_CMD_DO_FLIGHTTERMINATION")
+    return ACCEPTED, ""
 
 
 @command(ml.MAV_CMD_DO_SET_MODE)

@@ -40,7 +40,9 @@ VERSION_TYPES = {"dev": ml.FIRMWARE_VERSION_TYPE_DEV, "a": ml.FIRMWARE_VERSION_T
 def capabilities() -> int:
     bits = BASE_CAPABILITIES
     if all(m in HANDLERS for m in MISSION_MESSAGES):
-        bits |= ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        # the mission protocol serves missions and geofences (mission/fence.py); QGC offers its GeoFence upload
+        # by the second bit; rally points are not served
+        bits |= ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     return bits
 
 

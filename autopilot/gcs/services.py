@@ -8,6 +8,7 @@ from autopilot.gcs import (  # noqa: F401
     gps_telemetry,
     guided,
     identity,
+    logs,
     manual_control,
     standard_modes,
 )

@@ -83,13 +83,20 @@ def sys_status(ap: Autopilot) -> Any:
     # all healthy once the estimator is (PX4 reports its preflight checks so; MAVSDK's is_armable and
     # QGC's "Ready To Fly" read PREARM_CHECK)
     healthy = SENSORS_PRESENT if ap.estimator_healthy else 0
-    # no geofence, so none breached: its health bit set, not present nor enabled, as ArduPilot reports it
-    # (MAVProxy's fence module announces "fence breach" when it is clear)
-    healthy |= ml.MAV_SYS_STATUS_GEOFENCE
+    # the geofence: present when there is one, enabled when it is checked (mission/fence.py); its health bit clear
+    # only while outside it, set also when there is none, as ArduPilot reports it (MAVProxy's fence module
+    # announces "fence breach" when it is clear)
+    fence = ap.fence
+    present = SENSORS_PRESENT | ml.MAV_SYS_STATUS_GEOFENCE if fence.present else SENSORS_PRESENT
+    enabled = SENSORS_PRESENT | ml.MAV_SYS_STATUS_GEOFENCE if fence.active else SENSORS_PRESENT
+    if not fence.outside:
+        healthy |= ml.MAV_SYS_STATUS_GEOFENCE
+    elif fence.action != 0:
+        healthy &= ~ml.MAV_SYS_STATUS_PREARM_CHECK  # arming is refused outside: not ready to fly
     # errors_comm: malformed frames; errors_count1: refused setpoints; errors_count2: frames dropped
     # by MAVLink 2 signing (unsigned or wrongly signed)
     return ml.MAVLink_sys_status_message(
-        SENSORS_PRESENT, SENSORS_PRESENT, healthy, int(ap.load_permille), 16800, -1, 100, 0,
+        present, enabled, healthy, int(ap.load_permille), 16800, -1, 100, 0,
         min(ap.gcs.rx_bad, 65535), min(ap.counters["setpoints_rejected"], 65535),
         min(ap.gcs.signing.rejected, 65535), 0, 0,
     )

@@ -113,7 +113,7 @@ class CircleMotion:
             return DENIED, "RTL refused: not flying"
         self._settle_if_climbing(t)
         here = self._current_centre(state)
-        z = min(here[2], -self.rtl_min_altitude)
+        z = self.commander.return_altitude(here[2], self.rtl_min_altitude)
         self._start((0.0, 0.0, z), self.default_radius, True, "return")
         # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that (and after
         # the settle, where the circle waits for it)

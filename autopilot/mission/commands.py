@@ -80,6 +80,9 @@ def do_reposition(ap: Autopilot, p: Params) -> tuple[int, str]:
     target = _target(ap, p, "reposition")
     if isinstance(target, str):
         return DENIED, target
+    why = ap.fence.target_refusal("reposition", target)
+    if why:
+        return DENIED, why
     yaw = None if not math.isfinite(p[3]) else wrap_pi(p[3])  # rad (common.xml; MAVSDK's goto_location sends rad)
     return reposition(ap.commander, ap.t, target, speed_or_default, yaw)
 

@@ -73,6 +73,9 @@ class MissionExecutor:
         self._climb_z: float | None = None  # the climb before the first item: to this NED z, here
         self._climb_started = False
         self._px4 = True  # the mission was started by a station speaking PX4's modes
+        # why a point is not to be flown to ("" if it is): the geofence's (mission/fence.py), as PX4 checks a
+        # mission against it before flying it
+        self.position_refusal: Callable[[Vec3], str] = lambda _pos: ""
 
     @property
     def active(self) -> bool:
@@ -86,6 +89,9 @@ class MissionExecutor:
         if self.store.complete:
             self.store.restart()
         self._px4 = not self.commander.ardupilot_names()  # the style of the station that started it
+        why = self._outside_fence(state)
+        if why:
+            return DENIED, why
         why = self._plan_climb(state)
         if why:
             return DENIED, why
@@ -95,6 +101,27 @@ class MissionExecutor:
         self._last_t = t
         self._warned_ground = False
         return ACCEPTED, ""
+
+    def _outside_fence(self, state: VehicleState) -> str:
+        """The first item whose point (an orbit's centre and its four compass points) is refused ("" if none)."""
+        x, y, z = state.pos_ned
+        for seq, step in enumerate(self.store.steps):
+            points: list[Vec3] = []
+            at = step.pos if isinstance(step, (Waypoint, LoiterTime)) else None
+            if at is not None:
+                points = [at]
+            elif isinstance(step, Takeoff):
+                points = [(x, y, step.z)]
+            elif isinstance(step, OrbitStep):
+                cx, cy = step.centre if step.centre is not None else (x, y)
+                cz = z if step.z is None else step.z
+                r = step.radius_m
+                points = [(cx, cy, cz), (cx + r, cy, cz), (cx - r, cy, cz), (cx, cy + r, cz), (cx, cy - r, cz)]
+            for p in points:
+                why = self.position_refusal(p)
+                if why:
+                    return f"mission refused: item {seq} is outside the geofence ({why})"
+        return ""
 
     def _plan_climb(self, state: VehicleState) -> str:
         """The climb before the first item to fly (see the module's docstring); why not, on the ground."""

@@ -1,4 +1,6 @@
-"""Mission-protocol messages into the ground-station handler table (autopilot/gcs/handlers.py)."""
+"""Mission-protocol messages into the ground-station handler table (autopilot/gcs/handlers.py), each to the
+protocol of its mission_type: the mission's, or the geofence's (mission/fence.py); rally points go to the
+mission's, which refuses them."""
 
 from __future__ import annotations
 
@@ -10,12 +12,27 @@ from mavlink_dialect import mavlink as ml
 
 if TYPE_CHECKING:
     from autopilot.app import Autopilot
+    from autopilot.mission.protocol import MissionProtocol
+
+
+def protocol_for(ap: Autopilot, msg: Any) -> MissionProtocol:
+    return ap.fence.protocol if int(msg.mission_type) == ml.MAV_MISSION_TYPE_FENCE else ap.mission.protocol
 
 
 @handles("MISSION_COUNT")
 def mission_count(ap: Autopilot, msg: Any) -> None:
-    if for_us(ap, msg):
-        ap.mission.protocol.on_count(msg, ap.t)
+    if not for_us(ap, msg):
+        return
+    protocol = protocol_for(ap, msg)
+    other = ap.mission.protocol if protocol is ap.fence.protocol else ap.fence.protocol
+    if other.upload is not None and int(msg.mission_type) in (ml.MAV_MISSION_TYPE_MISSION, ml.MAV_MISSION_TYPE_FENCE):
+        # one transfer at a time, as PX4: an upload of the other type is under way
+        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"{protocol.label} upload refused: a {other.label} upload is "
+                          "under way")
+        ap.gcs.send(ml.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(),
+                                                   ml.MAV_MISSION_DENIED, int(msg.mission_type)))
+        return
+    protocol.on_count(msg, ap.t)
 
 
 @handles("MISSION_ITEM_INT")
@@ -34,31 +51,34 @@ def _item(ap: Autopilot, msg: Any) -> None:
     if int(msg.current) == GUIDED_WAYPOINT:  # ArduPilot's "fly there", not part of an upload
         guided_waypoint(ap, msg)
     else:
-        ap.mission.protocol.on_item(msg, ap.t)
+        protocol_for(ap, msg).on_item(msg, ap.t)
 
 
 @handles("MISSION_REQUEST_LIST")
 def mission_request_list(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        ap.mission.protocol.on_request_list(msg)
+        protocol_for(ap, msg).on_request_list(msg)
 
 
 @handles("MISSION_REQUEST_INT")
 def mission_request_int(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        ap.mission.protocol.on_request(msg)
+        protocol_for(ap, msg).on_request(msg)
 
 
 @handles("MISSION_REQUEST")
 def mission_request(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        ap.mission.protocol.on_request(msg)
+        protocol_for(ap, msg).on_request(msg)
 
 
 @handles("MISSION_CLEAR_ALL")
 def mission_clear_all(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        ap.mission.protocol.on_clear_all(msg)
+        if int(msg.mission_type) in (ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_ALL):
+            ap.fence.protocol.on_clear_all(msg, ack=int(msg.mission_type) == ml.MAV_MISSION_TYPE_FENCE)
+        if int(msg.mission_type) != ml.MAV_MISSION_TYPE_FENCE:
+            ap.mission.protocol.on_clear_all(msg)
 
 
 @handles("MISSION_SET_CURRENT")

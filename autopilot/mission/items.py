@@ -59,7 +59,8 @@ def _int32(v: float) -> int:
     return max(-(2**31), min(2**31 - 1, int(round(v))))
 
 
-def to_message(item: WireItem, target: tuple[int, int], current: bool, as_int: bool) -> Any:
+def to_message(item: WireItem, target: tuple[int, int], current: bool, as_int: bool,
+               mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> Any:
     """MISSION_ITEM_INT (as_int) or MISSION_ITEM for a download."""
     p1, p2, p3, p4 = item.params
     common = (target[0], target[1], item.seq, item.frame, item.command, int(current), item.autocontinue,
@@ -67,8 +68,8 @@ def to_message(item: WireItem, target: tuple[int, int], current: bool, as_int: b
     if as_int:
         s = _scale(item.frame)
         return ml.MAVLink_mission_item_int_message(*common, _int32(item.x * s), _int32(item.y * s), item.z,
-                                                   ml.MAV_MISSION_TYPE_MISSION)
-    return ml.MAVLink_mission_item_message(*common, item.x, item.y, item.z, ml.MAV_MISSION_TYPE_MISSION)
+                                                   mission_type)
+    return ml.MAVLink_mission_item_message(*common, item.x, item.y, item.z, mission_type)
 
 
 COMMAND_NAMES = {v: k for k, v in vars(ml).items() if k.startswith("MAV_CMD_") and isinstance(v, int)

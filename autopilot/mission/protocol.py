@@ -1,4 +1,4 @@
-"""The MAVLink mission microservice, vehicle side, for mission_type MISSION.
+"""The MAVLink mission microservice, vehicle side, for one mission_type (MISSION; FENCE: mission/fence.py).
 
 Upload (the vehicle requests): MISSION_COUNT -> MISSION_REQUEST_INT(i) -> MISSION_ITEM_INT
 ... -> MISSION_ACK. An item with the wrong seq is dropped and the expected one re-requested
@@ -12,7 +12,9 @@ Download (the ground station requests): MISSION_REQUEST_LIST -> MISSION_COUNT, t
 MISSION_REQUEST_INT / MISSION_REQUEST is answered from the stored mission. The ground
 station drives retries there, so the vehicle keeps no download state.
 
-Fence and rally are not supported: downloads report 0 items, uploads get UNSUPPORTED.
+An instance serves one mission_type (mission/handlers.py routes by it); rally points are not supported:
+downloads report 0 items, uploads get UNSUPPORTED. ``validate_all`` checks a whole upload once its last item
+arrived (a fence's polygons), before it replaces the stored one.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from autopilot.mission.items import WireItem, from_message, to_message
-from autopilot.mission.plan import ItemRejected, Step
-from autopilot.mission.store import MAX_ITEMS, MissionStore
+from autopilot.mission.plan import ItemRejected
+from autopilot.mission.store import MAX_ITEMS
 from mavlink_dialect import mavlink as ml
 
 REQUEST_TIMEOUT_S = 0.25  # per item, as the mission protocol specifies
@@ -31,7 +33,8 @@ MAX_RETRIES = 5
 
 Send = Callable[[Any], None]
 Notify = Callable[[int, str], None]
-Validate = Callable[[WireItem], Step]
+Validate = Callable[[WireItem], Any]  # a mission's Step, a fence's FencePoint
+ValidateAll = Callable[[list[Any]], object]  # raises ItemRejected
 Peer = tuple[int, int]
 
 
@@ -41,7 +44,7 @@ class Upload:
     count: int
     use_int: bool = True
     items: list[WireItem] = field(default_factory=list)
-    steps: list[Step] = field(default_factory=list)
+    steps: list[Any] = field(default_factory=list)
     last_request_t: float = 0.0
     retries: int = 0
 
@@ -51,9 +54,16 @@ def peer_of(msg: Any) -> Peer:
 
 
 class MissionProtocol:
-    def __init__(self, store: MissionStore, send: Send, notify: Notify, validate: Validate,
-                 on_new_mission: Callable[[], None]) -> None:
+    def __init__(self, store: Any, send: Send, notify: Notify, validate: Validate,
+                 on_new_mission: Callable[[], None], mission_type: int = ml.MAV_MISSION_TYPE_MISSION,
+                 label: str = "mission", validate_all: ValidateAll | None = None, max_items: int = MAX_ITEMS
+                 ) -> None:
+        """store: a MissionStore, or any with items, current, len, replace(items, steps) and clear()."""
         self.store = store
+        self.max_items = max_items
+        self.mission_type = mission_type
+        self.label = label
+        self.validate_all = validate_all
         self.send = send
         self.notify = notify
         self.validate = validate
@@ -65,35 +75,36 @@ class MissionProtocol:
 
     # --- replies --------------------------------------------------------------------------
 
-    def _ack(self, peer: Peer, result: int, mission_type: int = ml.MAV_MISSION_TYPE_MISSION) -> None:
-        self.send(ml.MAVLink_mission_ack_message(peer[0], peer[1], result, mission_type))
+    def _ack(self, peer: Peer, result: int, mission_type: int | None = None) -> None:
+        mtype = self.mission_type if mission_type is None else mission_type
+        self.send(ml.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype))
 
     def _request(self, up: Upload, t: float) -> None:
         seq = len(up.items)
         up.last_request_t = t
         if up.use_int:
-            self.send(ml.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], seq,
-                                                             ml.MAV_MISSION_TYPE_MISSION))
+            self.send(ml.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], seq, self.mission_type))
         else:
-            self.send(ml.MAVLink_mission_request_message(up.peer[0], up.peer[1], seq, ml.MAV_MISSION_TYPE_MISSION))
+            self.send(ml.MAVLink_mission_request_message(up.peer[0], up.peer[1], seq, self.mission_type))
 
     # --- upload -----------------------------------------------------------------------------
 
     def on_count(self, msg: Any, t: float) -> None:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
-        if mtype != ml.MAV_MISSION_TYPE_MISSION:
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} (fence/rally) unsupported")
+        if mtype != self.mission_type:
+            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} unsupported (missions and geofences only)")
             self._ack(peer, ml.MAV_MISSION_UNSUPPORTED, mtype)
             return
         if self.upload is not None and self.upload.peer != peer:
-            self.notify(ml.MAV_SEVERITY_WARNING, "mission refused: another upload in progress")
+            self.notify(ml.MAV_SEVERITY_WARNING, f"{self.label} refused: another upload in progress")
             self._ack(peer, ml.MAV_MISSION_DENIED)
             return
         count = int(msg.count)
-        if count > MAX_ITEMS:
+        self._last_done = None  # a new upload: an ACK repeated from here on would be of an old one
+        if count > self.max_items:
             self.upload = None
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission refused: {count} items, at most {MAX_ITEMS}")
+            self.notify(ml.MAV_SEVERITY_WARNING, f"{self.label} refused: {count} items, at most {self.max_items}")
             self._ack(peer, ml.MAV_MISSION_NO_SPACE)
             return
         if count == 0:
@@ -107,7 +118,7 @@ class MissionProtocol:
         self._request(self.upload, t)
 
     def on_item(self, msg: Any, t: float) -> None:
-        if int(msg.mission_type) != ml.MAV_MISSION_TYPE_MISSION:
+        if int(msg.mission_type) != self.mission_type:
             return
         peer = peer_of(msg)
         up = self.upload
@@ -139,10 +150,17 @@ class MissionProtocol:
             self._request(up, t)
             return
         self.upload = None
+        if self.validate_all is not None:
+            try:
+                self.validate_all(up.steps)
+            except ItemRejected as e:
+                self.notify(ml.MAV_SEVERITY_WARNING, str(e))
+                self._ack(peer, e.code)
+                return
         self.store.replace(up.items, up.steps)
         self._last_done = (peer, up.count)
         self._ack(peer, ml.MAV_MISSION_ACCEPTED)
-        self.notify(ml.MAV_SEVERITY_INFO, f"mission accepted: {up.count} items")
+        self.notify(ml.MAV_SEVERITY_INFO, f"{self.label} accepted: {up.count} items")
         self.on_new_mission()
 
     def tick(self, t: float) -> None:
@@ -152,7 +170,7 @@ class MissionProtocol:
         if up.retries >= MAX_RETRIES:
             self.upload = None
             self.timeouts += 1
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission upload timed out at item {len(up.items)}")
+            self.notify(ml.MAV_SEVERITY_WARNING, f"{self.label} upload timed out at item {len(up.items)}")
             self._ack(up.peer, ml.MAV_MISSION_OPERATION_CANCELLED)
             return
         up.retries += 1
@@ -163,25 +181,29 @@ class MissionProtocol:
     def on_request_list(self, msg: Any) -> None:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
-        count = len(self.store) if mtype == ml.MAV_MISSION_TYPE_MISSION else 0
+        count = len(self.store) if mtype == self.mission_type else 0
         self.send(ml.MAVLink_mission_count_message(peer[0], peer[1], count, mtype))
 
     def on_request(self, msg: Any) -> None:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
-        if mtype != ml.MAV_MISSION_TYPE_MISSION or not 0 <= seq < len(self.store):
+        if mtype != self.mission_type or not 0 <= seq < len(self.store):
             self._ack(peer, ml.MAV_MISSION_INVALID_SEQUENCE, mtype)
             return
         item = self.store.items[seq]
         as_int = msg.get_type() == "MISSION_REQUEST_INT"
-        self.send(to_message(item, peer, seq == self.store.current, as_int))
+        current = seq == self.store.current and self.mission_type == ml.MAV_MISSION_TYPE_MISSION
+        self.send(to_message(item, peer, current, as_int, self.mission_type))
 
-    def on_clear_all(self, msg: Any) -> None:
+    def on_clear_all(self, msg: Any, ack: bool = True) -> None:
+        """Cleared when it names this type or ALL (then answered once, by the mission's: ack False here)."""
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
-        if mtype in (ml.MAV_MISSION_TYPE_MISSION, ml.MAV_MISSION_TYPE_ALL):
+        if mtype in (self.mission_type, ml.MAV_MISSION_TYPE_ALL):
             self.upload = None
+            self._last_done = None
             self.store.clear()
             self.on_new_mission()
-        self._ack(peer, ml.MAV_MISSION_ACCEPTED, mtype)  # fence and rally are empty: cleared
+        if ack:
+            self._ack(peer, ml.MAV_MISSION_ACCEPTED, mtype)  # rally points are empty: cleared

@@ -1,6 +1,7 @@
 """Return to launch: climb to the RTL altitude, fly back above home, land (and disarm).
 
-The return altitude is the current one or the minimum RTL altitude, whichever is higher.
+The return altitude is the current one or the minimum RTL altitude, whichever is higher, below the
+geofence's height limit (Commander.return_altitude).
 The attitude goal is kept on the way back (the vehicle may return tilted); the landing
 levels it, as AUTO.LAND does.
 """
@@ -36,7 +37,7 @@ class ReturnToLaunch:
         return self.landing and not self.commander.status.armed
 
     def start(self, state: VehicleState) -> None:
-        self.z = min(state.pos_ned[2], -self.min_altitude)
+        self.z = self.commander.return_altitude(state.pos_ned[2], self.min_altitude)
         x, y, _ = self.nav.pos_ref.pos
         self.phase = "climb"
         fly_to(self.nav, (x, y, self.z))

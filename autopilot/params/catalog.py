@@ -1,7 +1,7 @@
 """Builds the autopilot's parameter table from its airframe and its live stages.
 
 Order (= param_index): system, controller choice, every known controller's gains, observer,
-allocator, estimator, guidance, failsafe, sticks. The count is fixed for a run, as QGC expects.
+allocator, estimator, guidance, failsafe, sticks, geofence. The count is fixed for a run, as QGC expects.
 """
 
 from __future__ import annotations
@@ -13,7 +13,13 @@ from autopilot.params.estimator import ekf_params
 from autopilot.params.spec import ParamSpec
 from autopilot.params.stages import STAGE_PARAMS, Target, spec
 from autopilot.params.store import ParamStore
-from autopilot.params.vehicle import failsafe_params, guidance_params, manual_control_params, system_params
+from autopilot.params.vehicle import (
+    failsafe_params,
+    geofence_params,
+    guidance_params,
+    manual_control_params,
+    system_params,
+)
 from autopilot.registry import CONTROLLERS, ESTIMATORS
 from autopilot.stage_checks import check_stages
 
@@ -112,6 +118,7 @@ def build_param_store(ap: Autopilot, overlay_path: Path | None) -> ParamStore:
         *guidance_params(ap),
         *failsafe_params(ap),
         *manual_control_params(ap),
+        *geofence_params(ap),
     ]
     store = ParamStore(specs, overlay_path, is_armed=lambda: ap.commander.status.armed)
     holder.append(store)

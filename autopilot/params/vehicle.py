@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from autopilot.mission.fence import ceiling_below
 from autopilot.params.spec import Apply, ParamSpec
 from autopilot.params.stages import spec
 
@@ -215,4 +216,29 @@ def manual_control_params(ap: Autopilot) -> list[ParamSpec]:
         spec("RC_OVERRIDE_TIME", m.loss_s["RC_CHANNELS_OVERRIDE"], 0.1, 120.0,
              "RC_CHANNELS_OVERRIDE silent this long (vehicle time): sticks centred", loss("RC_CHANNELS_OVERRIDE"),
              unit="s"),
+    ]
+
+
+def geofence_params(ap: Autopilot) -> list[ParamSpec]:
+    """PX4's geofence action and its cylinder about home (autopilot/mission/fence.py)."""
+    f = ap.fence
+
+    def setter(attr: str, convert: Callable[[float], Any] = float) -> Apply:
+        def apply(v: float) -> None:
+            setattr(f, attr, convert(v))
+
+        return apply
+
+    def height_limit(v: float) -> None:
+        f.max_ver_dist_m = v
+        ap.commander.return_ceiling_m = ceiling_below(v)
+
+    return [
+        spec("GF_ACTION", float(f.action), 0.0, 5.0,
+             "Geofence breach: 0 none, 1 warning, 2 hold (circle where it cannot hover), 3 return, 4 terminate, 5 land",
+             setter("action", int), integer=True),
+        spec("GF_MAX_HOR_DIST", f.max_hor_dist_m, 0.0, 10000.0, "Geofence: farthest from home (0: no limit)",
+             setter("max_hor_dist_m"), unit="m"),
+        spec("GF_MAX_VER_DIST", f.max_ver_dist_m, 0.0, 10000.0,
+             "Geofence: highest above home (0: no limit); a return flies below it", height_limit, unit="m"),
     ]
