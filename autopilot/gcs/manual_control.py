@@ -264,6 +264,8 @@ def fly_sticks(ap: Autopilot) -> None:
     st = c.status
     if st.mode != FlightMode.AUTO_LOITER:
         m.loiter_request = -1  # left LOITER (a failsafe may set a mode directly): a later hold is no pilot's
+    if m.source is None and not m.active:
+        return  # no sticks, nothing flown by them: the common case, a few attribute reads a tick
     if not flies_sticks(ap):
         m.active = False
         return

@@ -364,7 +364,8 @@ def check_geofence(ap: Autopilot) -> None:
     to fly): the verdict for SYS_STATUS and arming; in flight, a breach acted on once, re-armed after REARM_S
     back inside."""
     f = ap.fence
-    f.protocol.tick(ap.t)  # an upload's re-requests
+    if f.protocol.upload is not None:
+        f.protocol.tick(ap.t)  # an upload's re-requests
     if ap.t < f._next_check_t:
         return
     f._next_check_t = ap.t + CHECK_PERIOD_S
