@@ -166,3 +166,50 @@ def test_mavproxy_rc_overrides_fly_loiter(tmp_path, airframe):
         finally:
             mp.terminate(force=True)
             log.close()
+
+
+FENCE_WPL = """QGC WPL 110
+0\t0\t0\t5001\t4\t0\t0\t0\t47.397715\t8.545554\t0\t1
+1\t0\t0\t5001\t4\t0\t0\t0\t47.397769\t8.545554\t0\t1
+2\t0\t0\t5001\t4\t0\t0\t0\t47.397769\t8.545634\t0\t1
+3\t0\t0\t5001\t4\t0\t0\t0\t47.397715\t8.545634\t0\t1
+"""  # a 6 x 6 m inclusion square about home, as MAVProxy's `fence save` writes it
+
+
+def test_mavproxy_fence_load_list_disable_enable_clear(tmp_path):
+    """MAVProxy's fence module (it got "mission type 1 unsupported"): `fence load` uploads a polygon over the
+    mission protocol, `fence list` downloads it, `fence disable` / `enable` (DO_FENCE_ENABLE) and `fence clear`.
+    The protocol is the same on every airframe (tests/test_geofence.py flies the breaches on each): one here."""
+    mp_port = free_udp_port()
+    fence_file = tmp_path / "fence.txt"
+    fence_file.write_text(FENCE_WPL)
+    extra = ["--mavlink", f"udpout:127.0.0.1:{mp_port}"]
+    with SilSession(speed="1", seed=43, airframe="tilt_tri_2dof", extra_args=extra) as (sil, gs):
+        gs.wait_heartbeat()
+        log = (tmp_path / "mavproxy.log").open("w")
+        mp = pexpect.spawn(str(MAVPROXY), ["--master", f"udpin:127.0.0.1:{mp_port}", "--no-state"],
+                           cwd=str(tmp_path), encoding="utf-8", timeout=30, logfile=log)
+        fence_bit = ml.MAV_SYS_STATUS_GEOFENCE
+        try:
+            mp.expect("online system 1", timeout=60)
+            mp.sendline(f"fence load {fence_file}")
+            mp.expect("Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
+            gs.wait_until(lambda: gs.latest["SYS_STATUS"].onboard_control_sensors_enabled & fence_bit, 3.0,
+                          "the geofence enabled in SYS_STATUS")
+            mp.sendline("fence list")
+            mp.expect("Requesting 4 fence items")
+            mp.expect(r"5001 0 47\.3977689000 8\.5456340000 0\.000000 p1=4\.0")  # the items it got back
+            mp.sendline("fence disable")
+            mp.expect("DO_FENCE_ENABLE: ACCEPTED")
+            gs.wait_until(lambda: not gs.latest["SYS_STATUS"].onboard_control_sensors_enabled & fence_bit, 3.0,
+                          "the geofence disabled")
+            mp.sendline("fence enable")
+            mp.expect("DO_FENCE_ENABLE: ACCEPTED")
+            mp.sendline("fence clear")
+            mp.expect("Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
+            gs.wait_until(lambda: not gs.latest["SYS_STATUS"].onboard_control_sensors_present & fence_bit, 3.0,
+                          "no geofence")
+            assert sil.alive()
+        finally:
+            mp.terminate(force=True)
+            log.close()
