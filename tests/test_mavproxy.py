@@ -119,12 +119,13 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
     assert replies and all(op in (128, 129) for op in replies)  # ACK / NAK only: FTP refused
 
 
-@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES[:1])
 def test_mavproxy_rc_overrides_fly_loiter(tmp_path, airframe):
     """MAVProxy's `rc` the ArduCopter SITL way (RC_CHANNELS_OVERRIDE was not read at all): `mode LOITER`,
     `arm throttle`, throttle above mid takes off, mid holds, channel 2 low flies forward, mid again stops, throttle
     low lands and disarms. --speed 2: MAVProxy repeats its overrides once a second of wall time, 2 s of vehicle
-    time, within RC_OVERRIDE_TIME (3 s)."""
+    time, within RC_OVERRIDE_TIME (3 s). One airframe: this is MAVProxy's rc module on the wire; the same
+    overrides fly every airframe that hovers in tests/test_manual_control.py (17 s of make test saved)."""
     mp_port = free_udp_port()
     extra = ["--mavlink", f"udpout:127.0.0.1:{mp_port}"]
     with SilSession(speed="2", seed=42, airframe=airframe, extra_args=extra) as (sil, gs):
