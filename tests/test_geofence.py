@@ -300,10 +300,11 @@ def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
         assert sil.alive()
 
 
-@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES[:1])
 def test_a_return_through_an_exclusion_goes_on(airframe):
     """RTL's straight line home crosses an exclusion circle: the breach is announced and the return goes on
-    (hold, GF_ACTION 2, is no stronger than a return), landing at home."""
+    (hold, GF_ACTION 2, is no stronger than a return), landing at home. One airframe: which action wins is the
+    fence's logic, not the airframe's; the breaches themselves are flown on each above and below."""
     with SilSession(speed="max", seed=73, airframe=airframe, estimator="ground_truth") as (sil, gs):
         gs.wait_heartbeat()
         upload(gs, [circle(CIRCLE_OUT, 2.5, 0.0, 0.7)], mission_type=FENCE)

@@ -190,8 +190,8 @@ def test_mavsdk_mission_from_the_ground_speed_goto_heading_and_return_altitude(a
         assert sil.alive()
 
 
-@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
-def test_mavsdk_manual_control_flies_position_mode(airframe):
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES[:1])  # MAVSDK's plugin on the wire; every airframe's stick
+def test_mavsdk_manual_control_flies_position_mode(airframe):  # flight is in tests/test_manual_control.py
     """MAVSDK's manual_control example: inputs streamed before anything else, arm, take off,
     start_position_control (it was no mode with sticks: MANUAL_CONTROL was not read at all), a stick forward
     flies forward at its share of MPC_VEL_MANUAL, centred it stops and holds; start_altitude_control is
@@ -228,8 +228,8 @@ def test_mavsdk_manual_control_flies_position_mode(airframe):
         assert sil.alive()
 
 
-@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
-def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES[:1])  # MAVSDK's plugin on the wire; every airframe's
+def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches are in tests/test_geofence.py
     """MAVSDK's geofence plugin (it was refused: "mission type 1 unsupported"): a 6 m square inclusion and a
     circle exclusion uploaded, downloaded back; goto_location 8 m north refused; offboard north through it holds
     at the fence (PX4's default GF_ACTION, hold); clear_geofence takes the geofence out of SYS_STATUS and the
