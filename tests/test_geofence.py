@@ -9,6 +9,7 @@ import math
 import pytest
 from airframe_sets import ALL_AIRFRAMES, HOVER_AIRFRAMES
 from test_gcs_services import Bench, ack_result, of
+from test_manual_control import stick_stream
 
 from airframes import load_airframe
 from autopilot.app import DEFAULT_HOME
@@ -258,11 +259,6 @@ def test_a_mission_that_leaves_the_fence_is_refused_at_its_start():
             assert ack_result(b.command(arm, 0), arm) == ml.MAV_RESULT_ACCEPTED
 
 
-def stick_stream_to(gs, sticks: list[int]):
-    from gcs_tools.client import SetpointStream
-    return SetpointStream(gs, lambda _t: gs.conn.mav.manual_control_send(1, *sticks, 0), 20.0)
-
-
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
     """A 6 m square about home, on the EKF: a reposition outside it is refused (PX4's navigator); flown out on
@@ -277,7 +273,7 @@ def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
                               round(lat * 1e7), round(lon * 1e7), 2.0) == ml.MAV_RESULT_DENIED
         assert any("the target is outside the geofence" in t for t in gs.statustexts)
         sticks = [0, 0, 500, 0]
-        stream = stick_stream_to(gs, sticks)
+        stream = stick_stream(gs, lambda v: gs.conn.mav.manual_control_send(1, *v, 0), sticks)
         gs.set_mode(3, 0, each=stream)  # POSCTL
         sticks[0] = 700  # forward (north) at 0.67 of MPC_VEL_MANUAL
         gs.wait_until(lambda: any("geofence breached: outside the inclusion fence: holding" in t
