@@ -48,10 +48,16 @@ PURE_TESTS := tests/test_sim_physics.py tests/test_sim_kinematics.py tests/test_
 	tests/test_sensors.py tests/test_allocation.py tests/test_control_law.py tests/test_fl_hinf.py \
 	tests/test_model_consistency.py tests/test_interior_point.py tests/test_fast_packer.py tests/test_fast_parser.py
 
+# Two pytest workers, one test file each at a time (module fixtures stay shared): a SIL test's simulator and
+# autopilot take turns in lockstep, about one core between them, so two files in parallel use the machine's two
+# cores (measured: 18m11s serial, 10m41s with two workers, on this 2-core machine). TEST_WORKERS=0: one process.
+TEST_WORKERS ?= 2
+XDIST = $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
 test: $(NATIVE_STAMP)
 	@$(COMPILE)
-	$(BIN)/python -m pytest -q --durations=15  # the slowest, for whoever keeps make test inside its 20 min
-	TRI_NATIVE=0 $(BIN)/python -m pytest -q -p no:cacheprovider $(PURE_TESTS)
+	$(BIN)/python -m pytest -q $(XDIST) --durations=15  # the slowest, for whoever keeps make test inside its 20 min
+	TRI_NATIVE=0 $(BIN)/python -m pytest -q $(XDIST) -p no:cacheprovider $(PURE_TESTS)
 
 bench: $(BENCH_STAMP) $(NATIVE_STAMP)  # about 20 min: every airframe, RotorPy beside us, 10 min of the real-time mode
 	@$(COMPILE)
