@@ -6594,6 +6594,7 @@ MAVLINK_MSG_ID_TRI_SIM_STATUS = 23006
 MAVLINK_MSG_ID_TRI_CIRCLE_STATUS = 23007
 MAVLINK_MSG_ID_TRI_ACTUATOR_HEALTH = 23008
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
+MAVLINK_MSG_ID_EKF_STATUS_REPORT = 193
 MAVLINK_MSG_ID_MISSION_CHECKSUM = 53
 MAVLINK_MSG_ID_RADIO_RC_CHANNELS = 420
 MAVLINK_MSG_ID_AVAILABLE_MODES = 435
@@ -7272,6 +7273,50 @@ class MAVLink_protocol_version_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_protocol_version_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ekf_status_report_message(MAVLink_message):
+    """
+    EKF Status message including flags and variances.
+    """
+
+    id = MAVLINK_MSG_ID_EKF_STATUS_REPORT
+    msgname = "EKF_STATUS_REPORT"
+    fieldnames = ["flags", "velocity_variance", "pos_horiz_variance", "pos_vert_variance", "compass_variance", "terrain_alt_variance", "airspeed_variance"]
+    ordered_fieldnames = ["velocity_variance", "pos_horiz_variance", "pos_vert_variance", "compass_variance", "terrain_alt_variance", "flags", "airspeed_variance"]
+    fieldtypes = ["uint16_t", "float", "float", "float", "float", "float", "float"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {}
+    native_format = bytearray(b"<fffffHf")
+    orders = [5, 0, 1, 2, 3, 4, 6]
+    lengths = [1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 71
+    unpacker = struct.Struct("<fffffHf")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, flags: int, velocity_variance: float, pos_horiz_variance: float, pos_vert_variance: float, compass_variance: float, terrain_alt_variance: float, airspeed_variance: float = 0):
+        MAVLink_message.__init__(self, MAVLink_ekf_status_report_message.id, MAVLink_ekf_status_report_message.msgname)
+        self._fieldnames = MAVLink_ekf_status_report_message.fieldnames
+        self._instance_field = MAVLink_ekf_status_report_message.instance_field
+        self._instance_offset = MAVLink_ekf_status_report_message.instance_offset
+        self.flags = flags
+        self.velocity_variance = velocity_variance
+        self.pos_horiz_variance = pos_horiz_variance
+        self.pos_vert_variance = pos_vert_variance
+        self.compass_variance = compass_variance
+        self.terrain_alt_variance = terrain_alt_variance
+        self.airspeed_variance = airspeed_variance
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.velocity_variance, self.pos_horiz_variance, self.pos_vert_variance, self.compass_variance, self.terrain_alt_variance, self.flags, self.airspeed_variance), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ekf_status_report_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_mission_checksum_message(MAVLink_message):
@@ -17729,6 +17774,7 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_TRI_CIRCLE_STATUS: MAVLink_tri_circle_status_message,
     MAVLINK_MSG_ID_TRI_ACTUATOR_HEALTH: MAVLink_tri_actuator_health_message,
     MAVLINK_MSG_ID_PROTOCOL_VERSION: MAVLink_protocol_version_message,
+    MAVLINK_MSG_ID_EKF_STATUS_REPORT: MAVLink_ekf_status_report_message,
     MAVLINK_MSG_ID_MISSION_CHECKSUM: MAVLink_mission_checksum_message,
     MAVLINK_MSG_ID_RADIO_RC_CHANNELS: MAVLink_radio_rc_channels_message,
     MAVLINK_MSG_ID_AVAILABLE_MODES: MAVLink_available_modes_message,
@@ -18683,6 +18729,36 @@ class MAVLink(object):
 
         """
         self.send(self.protocol_version_encode(version, min_version, max_version, spec_version_hash, library_version_hash), force_mavlink1=force_mavlink1)
+
+    def ekf_status_report_encode(self, flags: int, velocity_variance: float, pos_horiz_variance: float, pos_vert_variance: float, compass_variance: float, terrain_alt_variance: float, airspeed_variance: float = 0) -> MAVLink_ekf_status_report_message:
+        """
+        EKF Status message including flags and variances.
+
+        flags                     : Flags. (type:uint16_t)
+        velocity_variance         : Velocity variance. (type:float)
+        pos_horiz_variance        : Horizontal Position variance. (type:float)
+        pos_vert_variance         : Vertical Position variance. (type:float)
+        compass_variance          : Compass variance. (type:float)
+        terrain_alt_variance        : Terrain Altitude variance. (type:float)
+        airspeed_variance         : Airspeed variance. (type:float)
+
+        """
+        return MAVLink_ekf_status_report_message(flags, velocity_variance, pos_horiz_variance, pos_vert_variance, compass_variance, terrain_alt_variance, airspeed_variance)
+
+    def ekf_status_report_send(self, flags: int, velocity_variance: float, pos_horiz_variance: float, pos_vert_variance: float, compass_variance: float, terrain_alt_variance: float, airspeed_variance: float = 0, force_mavlink1: bool = False) -> None:
+        """
+        EKF Status message including flags and variances.
+
+        flags                     : Flags. (type:uint16_t)
+        velocity_variance         : Velocity variance. (type:float)
+        pos_horiz_variance        : Horizontal Position variance. (type:float)
+        pos_vert_variance         : Vertical Position variance. (type:float)
+        compass_variance          : Compass variance. (type:float)
+        terrain_alt_variance        : Terrain Altitude variance. (type:float)
+        airspeed_variance         : Airspeed variance. (type:float)
+
+        """
+        self.send(self.ekf_status_report_encode(flags, velocity_variance, pos_horiz_variance, pos_vert_variance, compass_variance, terrain_alt_variance, airspeed_variance), force_mavlink1=force_mavlink1)
 
     def mission_checksum_encode(self, mission_type: int, checksum: int) -> MAVLink_mission_checksum_message:
         """

@@ -181,5 +181,20 @@
       <field type="uint8_t[8]" name="spec_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
       <field type="uint8_t[8]" name="library_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
     </message>
+    <!-- EKF_STATUS_REPORT is ArduPilot's (ardupilotmega.xml), copied here field for field (its CRC extra, 71, is
+         ArduPilot's: tests/test_dialect.py compares it) so that a ground station speaking ArduPilot's numbers gets
+         the EKF health it waits for (DroneKit's is_armable, MAVProxy's and Mission Planner's EKF indicator); the
+         flags are EKF_STATUS_FLAGS' values, which the autopilot defines where it builds the message. -->
+    <message id="193" name="EKF_STATUS_REPORT">
+      <description>EKF Status message including flags and variances.</description>
+      <field type="uint16_t" name="flags">Flags.</field>
+      <field type="float" name="velocity_variance">Velocity variance.</field>
+      <field type="float" name="pos_horiz_variance">Horizontal Position variance.</field>
+      <field type="float" name="pos_vert_variance">Vertical Position variance.</field>
+      <field type="float" name="compass_variance">Compass variance.</field>
+      <field type="float" name="terrain_alt_variance">Terrain Altitude variance.</field>
+      <extensions/>
+      <field type="float" name="airspeed_variance">Airspeed variance.</field>
+    </message>
   </messages>
 </mavlink>

@@ -29,6 +29,7 @@ EXPECTED_MESSAGES = {
     "TRI_SIM_STATUS",
     "TRI_ACTUATOR_HEALTH",
     "PROTOCOL_VERSION",  # a standard message missing from the pymavlink copy of the XML, carried here
+    "EKF_STATUS_REPORT",  # ArduPilot's, for the ground stations that speak ArduPilot's (ARDUPILOT_COPIES)
 }
 
 
@@ -99,18 +100,40 @@ def test_all_xml_tree_really_parsed(pymavlink_all_tree):
     assert sum(len(x.message) for x in pymavlink_all_tree) > 300
 
 
+# ArduPilot's messages the dialect carries a copy of (for ground stations that speak ArduPilot's), field for field:
+# the one id and name the dialect may share with all.xml, checked to be the same message on the wire below
+ARDUPILOT_COPIES = {"EKF_STATUS_REPORT"}
+
+
 def test_message_ids_do_not_clash(pymavlink_all_tree, dialect_xml):
     taken = {}
     for x in pymavlink_all_tree:
         for m in x.message:
             taken.setdefault(m.id, []).append(f"{m.name} ({os.path.basename(x.filename)})")
-    clashes = {m.name: taken[m.id] for m in dialect_xml.message if m.id in taken}
+    clashes = {m.name: taken[m.id] for m in dialect_xml.message if m.id in taken and m.name not in ARDUPILOT_COPIES}
     assert not clashes, f"dialect message ids already used: {clashes}"
 
 
 def test_message_names_do_not_clash(pymavlink_all_tree, dialect_xml):
     taken = {m.name for x in pymavlink_all_tree for m in x.message}
-    assert not ({m.name for m in dialect_xml.message} & taken)
+    assert not ({m.name for m in dialect_xml.message} & taken) - ARDUPILOT_COPIES
+
+
+@pytest.mark.parametrize("name", sorted(ARDUPILOT_COPIES))
+def test_ardupilot_copies_are_ardupilots_message_on_the_wire(name):
+    """Same id, fields, wire order and CRC extra as pymavlink's ardupilotmega module: ArduPilot's ground
+    stations decode our frame as theirs, byte for byte."""
+    from pymavlink.dialects.v20 import ardupilotmega as apm
+
+    ours = getattr(mavlink, f"MAVLink_{name.lower()}_message")
+    theirs = getattr(apm, f"MAVLink_{name.lower()}_message")
+    assert (ours.id, ours.crc_extra, ours.fieldnames, ours.ordered_fieldnames, ours.fieldtypes) == (
+        theirs.id, theirs.crc_extra, theirs.fieldnames, theirs.ordered_fieldnames, theirs.fieldtypes)
+    args = [7] + [0.25 * (k + 1) for k in range(len(ours.fieldnames) - 1)]
+    frame = bytes(ours(*args).pack(new_mav(1, 1)))
+    assert frame == bytes(theirs(*args).pack(apm.MAVLink(None, srcSystem=1, srcComponent=1)))
+    decoded = apm.MAVLink(None).parse_buffer(frame)
+    assert decoded is not None and decoded[0].get_type() == name and decoded[0].flags == 7
 
 
 EXTENDED_ENUMS = {"MAV_CMD"}  # standard enums the dialect adds entries to, as ardupilotmega.xml does
@@ -208,6 +231,8 @@ SAMPLES = {
     ),
     "TRI_SIM_FAULT": dict(target_system=1, target_component=200, fault=mavlink.TRI_FAULT_MOTOR_EFFICIENCY,
                           index=2, value=0.35, enable=1),
+    "EKF_STATUS_REPORT": dict(flags=0x3FF, velocity_variance=0.125, pos_horiz_variance=0.25, pos_vert_variance=0.5,
+                              compass_variance=0.0625, terrain_alt_variance=0.0, airspeed_variance=0.0),
     "PROTOCOL_VERSION": dict(version=200, min_version=100, max_version=200, spec_version_hash=[1, 2, 3, 4, 5, 6, 7, 8],
                              library_version_hash=[0] * 8),
     "TRI_CIRCLE_STATUS": dict(time_usec=7, h=[0.001, -0.002, 0.0005], e=0.01, e_dot=-0.002, theta_d_dot=0.87,

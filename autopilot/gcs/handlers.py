@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 from autopilot.commander import UNSUPPORTED
 from autopilot.gcs.command_frames import command_int_xyz
 from autopilot.gcs.commands import COMMANDS
+from autopilot.gcs.mode_style import ARDUPILOT
 from autopilot.gcs.setpoints import SetpointRejected, attitude_goal_from_message, position_goal_from_message
 from autopilot.guidance.goals import PositionGoal, propagate_attitude, propagate_position
 from autopilot.modes import ARDUPILOT_GUIDED, ARDUPILOT_LOITER, mode_from_set_mode_message
@@ -86,6 +87,19 @@ def set_mode(ap: Autopilot, msg: Any) -> None:
     ap.manual.mode_requested(ap, result == 0, int(msg.custom_mode) == ARDUPILOT_LOITER)
     if result != 0:
         ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, reason)
+
+
+@handles("REQUEST_DATA_STREAM")
+def request_data_stream(ap: Autopilot, msg: Any) -> None:
+    """ArduPilot's stream request: MAVProxy, DroneKit and Mission Planner send it on connecting (PX4 and its
+    stations never do), so the station speaks ArduPilot's from here on (mode_style.py): its HEARTBEAT carries
+    ArduCopter's mode numbers and it gets EKF_STATUS_REPORT. DroneKit's connect cannot go on before both: it
+    raises on a mode number the ArduCopter table lacks, and ``is_armable`` waits for the EKF report. The rates
+    asked for are not taken: the streams are one set for every station on the link (SET_MESSAGE_INTERVAL
+    changes them for all), at rates that are ArduPilot's default 4 Hz or more."""
+    if msg.target_system not in (0, ap.sysid):
+        return
+    ap.mode_styles.learn(msg, ARDUPILOT)
 
 
 MAX_SETPOINT_AGE_S = 0.5

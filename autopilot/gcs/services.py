@@ -7,6 +7,7 @@ from autopilot.gcs import (  # noqa: F401
     ftp,
     gps_telemetry,
     guided,
+    hud_telemetry,
     identity,
     logs,
     manual_control,

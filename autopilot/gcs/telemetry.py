@@ -61,21 +61,43 @@ def heartbeat(ap: Autopilot) -> Any:
 NO_VARIANTS: dict[Any, Any] = {}
 
 
+VariantBuilder = Callable[["Autopilot", Any], Any]
+ARDUPILOT_VARIANTS: dict[str, VariantBuilder] = {}  # stream -> what a station speaking ArduPilot's gets instead
+
+
+def ardupilot_variant(name: str) -> Callable[[VariantBuilder], VariantBuilder]:
+    """Registers what a ground station that speaks ArduPilot's numbers (mode_style.py) gets in place of stream
+    ``name``'s message, under the same sequence number (the others' sequences stay whole); None: the message."""
+    def deco(fn: VariantBuilder) -> VariantBuilder:
+        ARDUPILOT_VARIANTS[name] = fn
+        return fn
+
+    return deco
+
+
 def peer_variants(ap: Autopilot, name: str, msg: Any) -> dict[Any, Any]:
-    """Per ground station variants of a stream message: a HEARTBEAT for a client that speaks
-    ArduPilot's mode numbers carries ArduCopter's number of the mode (MAVProxy and DroneKit read
-    the mode's name from it), everyone else PX4's encoding (MAVSDK, QGroundControl)."""
-    if name != "HEARTBEAT":
+    """Per ground station variants of a stream message (ARDUPILOT_VARIANTS): MAVProxy and DroneKit get
+    ArduPilot's forms, everyone else (MAVSDK, QGroundControl) the message itself."""
+    build = ARDUPILOT_VARIANTS.get(name)
+    if build is None:
         return NO_VARIANTS
     peers = ap.mode_styles.ardupilot_peers()
     if not peers:
         return NO_VARIANTS
+    variant = build(ap, msg)
+    if variant is None:
+        return NO_VARIANTS
+    return dict.fromkeys(peers, variant)
+
+
+@ardupilot_variant("HEARTBEAT")
+def heartbeat_ardupilot(ap: Autopilot, msg: Any) -> Any:
+    """The HEARTBEAT with ArduCopter's number of the mode (MAVProxy and DroneKit read the mode's name from it)."""
     number = ARDUPILOT_NUMBER.get(ap.commander.status.mode)
     if number is None:
-        return NO_VARIANTS
-    variant = ml.MAVLink_heartbeat_message(msg.type, msg.autopilot, msg.base_mode, number, msg.system_status,
-                                           msg.mavlink_version)
-    return dict.fromkeys(peers, variant)
+        return None
+    return ml.MAVLink_heartbeat_message(msg.type, msg.autopilot, msg.base_mode, number, msg.system_status,
+                                        msg.mavlink_version)
 
 
 @stream("SYS_STATUS", 1.0)
