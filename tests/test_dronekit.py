@@ -6,7 +6,7 @@ dronekit 2.9; the same ``dronekit`` API), flown as its own examples fly ArduCopt
 get (it could not connect at all): a HEARTBEAT mode number in ArduCopter's table, which the vehicle sends a
 station once it asked for streams the ArduPilot way (REQUEST_DATA_STREAM, as DroneKit does on connecting);
 EKF_STATUS_REPORT's predicted-position flag (``is_armable``), set only when arming would be accepted;
-VFR_HUD (``groundspeed``). A PX4-speaking station on the same vehicle (the session's pymavlink one, which
+VFR_HUD (``groundspeed``); RC_CHANNELS (``channels``, an override read back). A PX4-speaking station on the same vehicle (the session's pymavlink one, which
 also keeps every wait in vehicle seconds) goes on getting PX4's numbers and ESTIMATOR_STATUS.
 
 One airframe: DroneKit's messages and the vehicle's answers are the same on every airframe (every hovering
@@ -83,6 +83,12 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             # the parameters, the GPS, the mode by ArduCopter's name, the attitude: wait_ready's attributes
             assert vehicle.mode.name == "LOITER"  # PX4's Hold, the vehicle's idle mode, is ArduCopter's LOITER
             assert len(vehicle.parameters.keys()) > 50 and vehicle.gps_0.fix_type >= 3
+            # RC_CHANNELS: DroneKit's channel-override example reads its override back, then gives it back
+            vehicle.channels.overrides = {"1": 1600, "2": 1450}
+            gs.wait_until(lambda: (vehicle.channels["1"], vehicle.channels["2"], vehicle.channels["3"])
+                          == (1600, 1450, 1500), 5.0, "the override read back from RC_CHANNELS")
+            vehicle.channels.overrides = {}
+            gs.wait_until(lambda: vehicle.channels["1"] == 65535, 5.0, "no channels once it is given back")
             # is_armable (an arming-ready estimate and a 3D fix); then one arm request is enough
             gs.wait_until(lambda: vehicle.is_armable, 60.0, "DroneKit's is_armable")
             vehicle.mode = VehicleMode("GUIDED")

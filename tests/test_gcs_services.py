@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from typing import Any
 
 import pytest
@@ -377,3 +378,24 @@ def test_a_refused_mode_is_named_as_the_stations_autopilot_names_it():
     assert refusal(hold, mavsdk).endswith("(DO_ORBIT, ORBIT)")
     assert b.ap.commander.status.mode.label == "AUTO.LOITER"  # refused: nothing changed (on the ground, disarmed)
     assert not b.ap.commander.ardupilot_names()  # only while the station's message is handled
+
+
+def test_rc_channels_report_the_sticks_flown_from_either_input():
+    """RC_CHANNELS (DroneKit's vehicle.channels, MAVProxy's status, QGC's RC indicator) was never sent. It shows
+    the input the sticks come from: an override's channels as sent (a channel given back at its centre), a
+    joystick's axes as ArduCopter's channel pulses; with no fresh input there are no channels."""
+    b = Bench()
+    (rc,) = of(b.tick(63), "RC_CHANNELS")[-1:]  # 4 Hz
+    assert rc.chancount == 0 and rc.chan1_raw == rc.chan18_raw == 65535 and rc.rssi == 255
+    override = [1600, 65535, 1700, 0] + [65535] * 4  # roll, (pitch as it is), throttle, yaw given back
+    b.send(ml.MAVLink_rc_channels_override_message(1, 1, *override))
+    rc = of(b.tick(63), "RC_CHANNELS")[-1]
+    assert rc.chancount == 4
+    assert [rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw, rc.chan5_raw] == [1600, 1500, 1700, 1500, 65535]
+    # MANUAL_CONTROL: x forward, y right, z throttle 0..1000 about 500, r yaw; forward is a low channel 2
+    b.send(ml.MAVLink_manual_control_message(1, 500, -1000, 750, 200, 0))
+    rc = of(b.tick(63), "RC_CHANNELS")[-1]
+    assert [rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw] == [1000, 1250, 1750, 1600]
+    time.sleep(0.6)  # COM_RC_LOSS_T (0.5 s) on the station's clock too (lost on both clocks)
+    rc = of(b.tick(250), "RC_CHANNELS")[-1]
+    assert rc.chancount == 0 and rc.chan1_raw == 65535

@@ -11,6 +11,7 @@ from autopilot.gcs import (  # noqa: F401
     identity,
     logs,
     manual_control,
+    rc_telemetry,
     standard_modes,
 )
 from autopilot.params import protocol  # noqa: F401
