@@ -108,9 +108,10 @@ def do_set_mode_style(param2: float, param3: float) -> str | None:
     main, sub = int(param2), int(param3)
     if sub == 0 and main in ARDUPILOT_COPTER_ALIASES and main not in AMBIGUOUS_MAIN:
         return "ardupilot"
-    if (main, sub) in PX4_MODES and not (sub == 0 and main in AMBIGUOUS_MAIN) or main in (1, 2, 5, 8):
+    if (main, sub) in PX4_MODES and not (sub == 0 and main in AMBIGUOUS_MAIN):
         return "px4"
-    return None
+    return None  # (PX4's MANUAL 1, ALTCTL 2, STABILIZED 8 are ArduCopter's ACRO, ALT_HOLD, DRIFT: no style; and
+    # a number neither table flies teaches nothing: a refused ALT_HOLD from MAVProxy made it a PX4 station)
 
 
 def mode_from_do_set_mode(param2: float, param3: float, style: str = "px4") -> FlightMode | None:

@@ -5,9 +5,10 @@ dronekit 2.9; the same ``dronekit`` API), flown as its own examples fly ArduCopt
 ``simple_takeoff``, wait for the altitude), ``simple_goto``, RTL. What it needs from the vehicle and did not
 get (it could not connect at all): a HEARTBEAT mode number in ArduCopter's table, which the vehicle sends a
 station once it asked for streams the ArduPilot way (REQUEST_DATA_STREAM, as DroneKit does on connecting);
-EKF_STATUS_REPORT's predicted-position flag (``is_armable``), set only when arming would be accepted;
-VFR_HUD (``groundspeed``); RC_CHANNELS (``channels``, an override read back). A PX4-speaking station on the same vehicle (the session's pymavlink one, which
-also keeps every wait in vehicle seconds) goes on getting PX4's numbers and ESTIMATOR_STATUS.
+EKF_STATUS_REPORT's predicted-position flag (``is_armable``), set only while the estimate passes the arming
+checks; VFR_HUD (``groundspeed``); RC_CHANNELS (``channels``, an override read back). A PX4-speaking station
+on the same vehicle (the session's pymavlink one, which also keeps every wait in vehicle seconds) goes on
+getting PX4's numbers and ESTIMATOR_STATUS.
 
 One airframe: DroneKit's messages and the vehicle's answers are the same on every airframe (every hovering
 airframe flies ArduPilot's GUIDED sequence in tests/test_guided_ardupilot.py, and the vehicle that cannot
@@ -46,7 +47,9 @@ def test_ekf_status_report_is_arducopters_reading_of_the_estimator_status():
             | ml.ESTIMATOR_PRED_POS_HORIZ_REL | ml.ESTIMATOR_PRED_POS_HORIZ_ABS)
     report = ekf_report_of(_estimator_status(good), True)
     assert report.flags == good  # bits 0-9 are the same flags in both enums
-    assert report.velocity_variance == report.pos_horiz_variance == 0.5  # sqrt of the test ratio, as ArduPilot
+    # the test ratios |innovation| / (gate sigma) as they are: ArduPilot's EKF3 reports the same (the roots of
+    # its squared ratios), so 0.25 is "good" as the ground stations colour it (a warning from 0.5)
+    assert report.velocity_variance == report.pos_horiz_variance == 0.25
     # the predicted position is ArduPilot's EKF pre-arm: not while the arming checks refuse the estimate
     unready = ekf_report_of(_estimator_status(good), False)
     assert unready.flags == good & ~(ml.ESTIMATOR_PRED_POS_HORIZ_REL | ml.ESTIMATOR_PRED_POS_HORIZ_ABS)
@@ -98,6 +101,7 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             vehicle.simple_takeoff(4.0)
             gs.wait_until(lambda: vehicle.location.global_relative_frame.alt >= 4.0 * 0.95, 20.0, "4 m")
             assert vehicle.mode.name == "GUIDED"
+            assert 20 < gs.latest["VFR_HUD"].throttle < 90  # hovering: the motors' mean command, in percent
 
             # VFR_HUD: DroneKit's groundspeed and the HUD's altitude and heading, against the PX4 station's view
             vehicle.airspeed = 2.0  # DO_CHANGE_SPEED, as DroneKit sends it

@@ -399,3 +399,54 @@ def test_rc_channels_report_the_sticks_flown_from_either_input():
     time.sleep(0.6)  # COM_RC_LOSS_T (0.5 s) on the station's clock too (lost on both clocks)
     rc = of(b.tick(250), "RC_CHANNELS")[-1]
     assert rc.chancount == 0 and rc.chan1_raw == 65535
+
+
+def test_a_stream_request_the_ardupilot_way_makes_the_station_an_ardupilot_one():
+    """REQUEST_DATA_STREAM (MAVProxy and DroneKit send it on connecting, PX4's stations never) marks the station
+    as speaking ArduPilot's numbers before it sends any: its DO_SET_MODE 6 is ArduCopter's RTL, not PX4's
+    OFFBOARD. A number neither table flies teaches nothing: ALT_HOLD (2, PX4's ALTCTL too), refused, turned
+    MAVProxy into a PX4 station. A stream request for another system changes nothing."""
+    b = Bench()
+    b.tick(5)
+    mavproxy, other = new_mav(255, 190), new_mav(255, 191)
+
+    def texts(msg: Any, mav: Any) -> str:
+        b.send(msg, mav=mav)
+        return "".join(m.text for m in of(b.tick(), "STATUSTEXT"))
+
+    def set_mode(main: int) -> Any:
+        return ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_DO_SET_MODE, 0, 1, main, 0, 0, 0, 0, 0)
+
+    assert texts(ml.MAVLink_request_data_stream_message(7, 1, 0, 4, 1), other) == ""  # for system 7
+    assert texts(ml.MAVLink_request_data_stream_message(0, 0, 0, 4, 1), mavproxy) == ""  # DroneKit's (0, 0)
+    assert texts(set_mode(2), mavproxy) == "mode refused: unknown mode 2/0"
+    assert texts(set_mode(6), mavproxy) == "RTL refused: not flying"  # ArduCopter's 6, on the ground
+    assert b.ap.commander.status.mode.label == "AUTO.LOITER"
+    # the other station (no stream request, no number yet) is PX4's: its 6 is OFFBOARD (no setpoints streamed)
+    assert texts(set_mode(6), other) == "offboard refused: stream setpoints first"
+
+
+def test_vfr_hud_speed_heading_altitude_climb_and_throttle():
+    """VFR_HUD (MAVProxy's console, QGC's values, DroneKit's groundspeed) was never sent. Its numbers from the
+    estimate: the horizontal speed, the heading in whole degrees 0..359, the altitude above mean sea level (home
+    at 488 m AMSL), the climb upwards; the throttle 0 disarmed, and on the torque-driven rotors of paper 002's
+    vehicle their measured speed over max_speed_rad_s (their commands are torques, braking ones included)."""
+    from autopilot.gcs.hud_telemetry import throttle_percent
+
+    for airframe in ("tilt_tri_2dof", "skew_tri_3in"):
+        af = load_airframe(airframe)
+        ap = Autopilot(af, GcsLink([MemoryTransport()]), home=(47.397742, 8.545594, 488.0),
+                       estimator_name="ground_truth")
+        yaw = -0.01  # just west of north: 359 deg
+        q = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        ap.on_sim_message(ml.MAVLink_tri_local_truth_message(0, 1.0, 2.0, -3.0, 3.0, 4.0, -1.0, 1, q))
+        ap.tick(4000)
+        hud = STREAMS["VFR_HUD"][1](ap)
+        assert (hud.groundspeed, hud.airspeed, hud.heading, hud.throttle) == (5.0, 5.0, 359, 0)
+        assert hud.alt == pytest.approx(491.0) and hud.climb == pytest.approx(1.0)
+        if af.motor.torque_driven:
+            nan3 = [math.nan] * 3
+            ap.on_sim_message(ml.MAVLink_tri_actuator_state_message(4000, nan3, [1000.0, -1200.0, 800.0], nan3, nan3,
+                                                                    nan3, nan3, nan3, nan3, nan3))
+            assert ap.commander.arm(ap.t, force=True)[0] == ml.MAV_RESULT_ACCEPTED
+            assert throttle_percent(ap) == 50  # mean |speed| 1000 rad/s of 2000

@@ -11,7 +11,6 @@ no test ratios or covariances to report (so an ArduPilot station gets no EKF_STA
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 from autopilot.gcs.telemetry import ardupilot_variant, stream
@@ -43,8 +42,9 @@ def ekf_status_report(ap: Autopilot, msg: Any) -> Any:
 
 
 def ekf_report_of(msg: Any, arming_ready: bool) -> Any:
-    """ESTIMATOR_STATUS as ArduPilot's EKF_STATUS_REPORT: its flags, and as the "variances" the square roots
-    of the innovation test ratios (what ArduPilot's EKF3 reports there: below 0.5 good, 0.8 or more bad).
+    """ESTIMATOR_STATUS as ArduPilot's EKF_STATUS_REPORT: its flags, and as the "variances" the innovation test
+    ratios |innovation| / (gate sigma) as they are: what ArduPilot's EKF3 reports there (the square roots of
+    its squared test ratios; ground stations warn from 0.5 and flag 0.8 or more).
     The predicted-position flags are ArduPilot's EKF pre-arm (DroneKit's ``is_armable``, after which its
     scripts send one arm request and wait): set only while the arming checks pass on the estimator
     (``arming_ready``), not from the first GPS fusion (an arm refused "estimator settling on GPS" left
@@ -58,12 +58,7 @@ def ekf_report_of(msg: Any, arming_ready: bool) -> Any:
     if not flags & ml.ESTIMATOR_ATTITUDE:
         ekf |= EKF_UNINITIALIZED
     return ml.MAVLink_ekf_status_report_message(
-        ekf, _root(msg.vel_ratio), _root(msg.pos_horiz_ratio), _root(msg.pos_vert_ratio), _root(msg.mag_ratio),
-        _root(msg.hagl_ratio), 0.0)
-
-
-def _root(ratio: float) -> float:
-    return math.sqrt(ratio) if ratio > 0.0 else 0.0
+        ekf, msg.vel_ratio, msg.pos_horiz_ratio, msg.pos_vert_ratio, msg.mag_ratio, msg.hagl_ratio, 0.0)
 
 
 @stream("ODOMETRY", 10.0)

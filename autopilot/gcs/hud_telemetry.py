@@ -7,8 +7,9 @@ DroneKit's ``groundspeed`` / ``airspeed`` read. None was sent: DroneKit's ``vehi
   something the vehicle measures);
 * groundspeed: the horizontal speed of the estimate; climb: its upward speed;
 * heading: the estimate's yaw in whole degrees 0..359; alt: above mean sea level (home's AMSL + height);
-* throttle: the mean command of the motor channels in percent (0 disarmed), the collective a pilot reads,
-  on every airframe the same way (the torque-driven rotors' command magnitude).
+* throttle: the collective a pilot reads, in percent (0 disarmed): the mean command of the motor channels
+  (each a fraction of its speed or thrust range); for torque-driven rotors (paper 002's, whose commands are
+  torques, braking ones included) the mean measured rotor speed over the airframe's max_speed_rad_s.
 
 Before the estimate is valid there is no position or velocity to show: nothing is sent (as
 LOCAL_POSITION_NED).
@@ -29,10 +30,19 @@ if TYPE_CHECKING:
 def throttle_percent(ap: Autopilot) -> int:
     if not ap.commander.status.armed:
         return 0
-    motors = [abs(u) for i, u in enumerate(ap.controls) if ap.channel_kinds.get(i) == "motor"]
-    if not motors:
-        return 0
-    return int(round(100.0 * min(sum(motors) / len(motors), 1.0)))
+    if ap.output.torque_driven:
+        fb = ap.actuator_feedback
+        w_max = ap.airframe.motor.max_speed_rad_s
+        speeds = [abs(w) for w in fb.rotor_speed if math.isfinite(w)] if fb is not None else []
+        if not speeds or not w_max > 0.0:
+            return 0
+        fraction = sum(speeds) / len(speeds) / w_max
+    else:
+        motors = [abs(u) for i, u in enumerate(ap.controls) if ap.channel_kinds.get(i) == "motor"]
+        if not motors:
+            return 0
+        fraction = sum(motors) / len(motors)
+    return int(round(100.0 * min(fraction, 1.0)))
 
 
 @stream("VFR_HUD", 4.0)
