@@ -2,9 +2,11 @@
 dronekit 2.9; the same ``dronekit`` API), flown as its own examples fly ArduCopter SITL.
 
 ``connect(wait_ready=True)`` then arm_and_takeoff (wait for ``is_armable``, GUIDED, one arm request,
-``simple_takeoff``, wait for the altitude), ``simple_goto``, RTL. What it needs from the vehicle and did not
-get (it could not connect at all): a HEARTBEAT mode number in ArduCopter's table, which the vehicle sends a
-station once it asked for streams the ArduPilot way (REQUEST_DATA_STREAM, as DroneKit does on connecting);
+``simple_takeoff``, wait for the altitude), ``simple_goto``, a mission (``commands``) flown in AUTO, RTL.
+What it needs from the vehicle and did not get (it could not connect at all): a HEARTBEAT mode number in
+ArduCopter's table, which the vehicle sends a station once it asked for streams the ArduPilot way
+(REQUEST_DATA_STREAM, as DroneKit does on connecting); ArduPilot's mission numbering (home as item 0, which
+DroneKit asks for even of an empty mission) and MISSION_REQUEST for its uploads;
 EKF_STATUS_REPORT's predicted-position flag (``is_armable``), set only while the estimate passes the arming
 checks; VFR_HUD (``groundspeed``); RC_CHANNELS (``channels``, an override read back). A PX4-speaking station
 on the same vehicle (the session's pymavlink one, which also keeps every wait in vehicle seconds) goes on
@@ -22,7 +24,8 @@ import time
 
 import dronekit  # a dev dependency, like MAVProxy: a missing install must fail, not skip
 from airframe_sets import HOVER_AIRFRAMES
-from dronekit import LocationGlobalRelative, VehicleMode
+from dronekit import Command, LocationGlobalRelative, VehicleMode
+from pymavlink import mavutil
 
 from autopilot.gcs.estimator_telemetry import EKF_GPS_GLITCHING, EKF_UNINITIALIZED, ekf_report_of
 from gcs_tools.client import PX4_HOLD
@@ -92,6 +95,23 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
                           == (1600, 1450, 1500), 5.0, "the override read back from RC_CHANNELS")
             vehicle.channels.overrides = {}
             gs.wait_until(lambda: vehicle.channels["1"] == 65535, 5.0, "no channels once it is given back")
+            # a mission as DroneKit's mission_basic example writes it: download (home is item 0, as ArduPilot's),
+            # clear (home kept), add, upload (DroneKit answers MISSION_REQUEST only), download again
+            home = vehicle.home_location
+            cmds = vehicle.commands
+            cmds.download()
+            cmds.wait_ready(timeout=20)
+            assert len(cmds) == 0
+            cmds.clear()
+            rel = mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+            cmds.add(Command(0, 0, 0, rel, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, 0, 4.0))
+            east = (home.lat + 6.0 / 111_320.0, home.lon + 3.0 / (111_320.0 * math.cos(math.radians(home.lat))))
+            cmds.add(Command(0, 0, 0, rel, mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, 0, 0, *east, 4.0))
+            cmds.upload(timeout=20)
+            cmds.download()
+            cmds.wait_ready(timeout=20)
+            assert [c.command for c in cmds] == [mavutil.mavlink.MAV_CMD_NAV_TAKEOFF,
+                                                 mavutil.mavlink.MAV_CMD_NAV_WAYPOINT]
             # is_armable (an arming-ready estimate and a 3D fix); then one arm request is enough
             gs.wait_until(lambda: vehicle.is_armable, 60.0, "DroneKit's is_armable")
             vehicle.mode = VehicleMode("GUIDED")
@@ -120,6 +140,10 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             assert abs(vehicle.location.global_relative_frame.alt - 4.0) < 0.2
             assert vehicle.heading in (359, 0, 1)  # flew north nose first
 
+            # AUTO from the air: the take-off item passes (in the air), the waypoint 3 m east is flown
+            vehicle.mode = VehicleMode("AUTO")
+            gs.wait_until(lambda: math.dist(gs.position()[:2], (6.0, 3.0)) < 0.2 and vehicle.commands.next == 2,
+                          25.0, "the mission's waypoint")
             vehicle.mode = VehicleMode("RTL")
             gs.wait_until(lambda: not vehicle.armed, 40.0, "RTL's landing and disarm")
             assert math.hypot(*gs.position()[:2]) < 0.3

@@ -12,11 +12,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED
+from autopilot.gcs.mode_style import ARDUPILOT
 from autopilot.mission import commands, handlers, telemetry  # noqa: F401  (fill the registries)
 from autopilot.mission.circle_mode import CircleMode
 from autopilot.mission.executor import MissionExecutor
 from autopilot.mission.items import WireItem
-from autopilot.mission.plan import PlanLimits, Step, parse_upload_item
+from autopilot.mission.plan import HomeItem, PlanLimits, Step, parse_upload_item
 from autopilot.mission.protocol import MissionProtocol
 from autopilot.mission.rtl import ReturnToLaunch
 from autopilot.mission.store import MissionStore
@@ -43,7 +44,9 @@ class MissionService:
         self.executor = MissionExecutor(self.store, commander, ap.gcs.statustext, self._reached,
                                         self.rtl_min_altitude_m)
         self.protocol = MissionProtocol(self.store, ap.gcs.send, ap.gcs.statustext, self.validate,
-                                        lambda: self.executor.on_new_mission(ap.t))
+                                        lambda: self.executor.on_new_mission(ap.t),
+                                        home_item=self.ardupilot_home_item,
+                                        old_requests=lambda msg: ap.mode_styles.style(msg) == ARDUPILOT)
         commander.mode_entries[FlightMode.AUTO_MISSION] = self.executor.enter
         commander.mode_entries[FlightMode.AUTO_RTL] = self.enter_rtl
         # CIRCLE on a hovering airframe (circle motion, registered after this, replaces it where it cannot hover)
@@ -51,6 +54,19 @@ class MissionService:
         commander.mode_entries[FlightMode.ORBIT] = self.circle_mode.enter
         self._sent: tuple[int, ...] | None = None
         self.force_current = False
+
+    def ardupilot_home_item(self, msg: Any) -> WireItem | None:
+        """ArduPilot's missions begin with home, item 0, never flown: DroneKit's ``commands`` (it asks for item 0
+        even of an empty mission and waits for it for ever: ``commands.download()`` timed out; its ``clear()``
+        keeps that item for the upload) and MAVProxy's ``wp list`` read them so. A station speaking ArduPilot's
+        gets one ahead of a stored mission that has none (a PX4 station's upload, or none yet); its upload
+        brings it back, taken as ArduPilot's home item (plan.HomeItem)."""
+        if self.ap.mode_styles.style(msg) != ARDUPILOT:
+            return None
+        if len(self.store) and isinstance(self.store.steps[0], HomeItem):
+            return None
+        lat, lon, alt = self.ap.home
+        return WireItem(0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_WAYPOINT, 1, (0.0, 0.0, 0.0, 0.0), lat, lon, alt)
 
     @property
     def limits(self) -> PlanLimits:
