@@ -97,6 +97,7 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             gs.wait_until(lambda: vehicle.channels["1"] == 65535, 5.0, "no channels once it is given back")
             # a mission as DroneKit's mission_basic example writes it: download (home is item 0, as ArduPilot's),
             # clear (home kept), add, upload (DroneKit answers MISSION_REQUEST only), download again
+            gs.wait_until(lambda: vehicle.home_location is not None, 5.0, "HOME_POSITION")
             home = vehicle.home_location
             cmds = vehicle.commands
             cmds.download()
@@ -105,8 +106,9 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             cmds.clear()
             rel = mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
             cmds.add(Command(0, 0, 0, rel, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, 0, 4.0))
-            east = (home.lat + 6.0 / 111_320.0, home.lon + 3.0 / (111_320.0 * math.cos(math.radians(home.lat))))
-            cmds.add(Command(0, 0, 0, rel, mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, 0, 0, *east, 4.0))
+            north_east = (home.lat + 6.0 / 111_320.0,  # 6 m north, 3 m east
+                          home.lon + 3.0 / (111_320.0 * math.cos(math.radians(home.lat))))
+            cmds.add(Command(0, 0, 0, rel, mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, 0, 0, *north_east, 4.0))
             cmds.upload(timeout=20)
             cmds.download()
             cmds.wait_ready(timeout=20)

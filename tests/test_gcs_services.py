@@ -392,6 +392,9 @@ def test_rc_channels_report_the_sticks_flown_from_either_input():
     rc = of(b.tick(63), "RC_CHANNELS")[-1]
     assert rc.chancount == 4
     assert [rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw, rc.chan5_raw] == [1600, 1500, 1700, 1500, 65535]
+    b.send(ml.MAVLink_rc_channels_override_message(1, 1, *[65535] * 5, 1900, 65535, 65535))  # channel 6 alone
+    rc = of(b.tick(63), "RC_CHANNELS")[-1]
+    assert rc.chancount == 8 and [rc.chan1_raw, rc.chan5_raw, rc.chan6_raw, rc.chan9_raw] == [1600, 65535, 1900, 65535]
     # MANUAL_CONTROL: x forward, y right, z throttle 0..1000 about 500, r yaw; forward is a low channel 2
     b.send(ml.MAVLink_manual_control_message(1, 500, -1000, 750, 200, 0))
     rc = of(b.tick(63), "RC_CHANNELS")[-1]

@@ -249,9 +249,10 @@ def test_a_waypoint_mission_from_the_ground_takes_off_for_px4_stations_and_is_re
 def test_dronekits_mission_round_trip_the_ardupilot_way(vehicle):
     """DroneKit's commands: download (it asks for item 0 even of an empty mission, and waits for it), clear
     (keeping that item 0, home), add, upload (it answers MISSION_REQUEST only), download again. For a station
-    speaking ArduPilot's (its REQUEST_DATA_STREAM) the mission begins with home, as ArduPilot's do: an empty
-    one is home alone; its upload asked the modern way once, then the old way, and went on (it timed out).
-    A PX4 station sees the mission as stored: no home item, MISSION_REQUEST_INT only."""
+    speaking ArduPilot's (its REQUEST_DATA_STREAM) an empty mission is home alone, as ArduPilot's are never
+    empty, and its uploads are asked with MISSION_REQUEST, as ArduPilot asks (it was asked MISSION_REQUEST_INT
+    and the upload timed out); an item answered as MISSION_ITEM_INT (DroneKit's CommandInt, MAVProxy's) is
+    taken. A PX4 station sees the mission as stored: empty, then the three items."""
     ap, link, feed = vehicle
     dronekit = (255, 0)
     feed(ml.MAVLink_request_data_stream_message(0, 0, 0, 4, 1), src=dronekit)
@@ -262,32 +263,44 @@ def test_dronekits_mission_round_trip_the_ardupilot_way(vehicle):
     assert (home.seq, home.frame, home.command) == (0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_WAYPOINT)
     lat, lon, alt = ap.home
     assert (home.x, home.y, home.z) == pytest.approx((lat, lon, alt), abs=1e-5)
+    feed(ml.MAVLink_mission_request_message(1, 0, 1, 0), src=dronekit)  # beyond home: none
+    assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_INVALID_SEQUENCE
     feed(ml.MAVLink_mission_request_list_message(1, 0, 0))  # the PX4 station: the empty mission
     assert link.take("MISSION_COUNT")[0].count == 0
 
     rel = ml.MAV_FRAME_GLOBAL_RELATIVE_ALT
     upload = [home,
               ml.MAVLink_mission_item_message(1, 0, 1, rel, ml.MAV_CMD_NAV_TAKEOFF, 0, 1, 0, 0, 0, 0, 0, 0, 5.0),
-              ml.MAVLink_mission_item_message(1, 0, 2, rel, ml.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0, lat + 5e-5, lon,
-                                              5.0)]
+              ml.MAVLink_mission_item_int_message(1, 0, 2, rel, ml.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0,
+                                                  round((lat + 5e-5) * 1e7), round(lon * 1e7), 5.0)]
     feed(ml.MAVLink_mission_count_message(1, 0, len(upload), 0), src=dronekit)
-    assert [m.seq for m in link.take("MISSION_REQUEST_INT")] == [0]
-    t_us = 1000
-    # DroneKit does not answer that: one time-out, then the old way
-    while not [m for m in link.sent if m.get_type() == "MISSION_REQUEST"]:
-        t_us += 4000
-        ap.tick(t_us)
-    assert t_us <= 1000 + 1e6 * REQUEST_TIMEOUT_S + 8000
     for m in upload:
         assert [r.seq for r in link.take("MISSION_REQUEST")] == [m.seq]
-        m.target_system, m.target_component = 1, 1
+        m.target_system = 1
         feed(m, src=dronekit)
     assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_ACCEPTED
     assert isinstance(ap.mission.store.steps[0], HomeItem) and len(ap.mission.store) == 3
-    feed(ml.MAVLink_mission_request_list_message(1, 0, 0), src=dronekit)  # home is its own item 0 now
-    assert link.take("MISSION_COUNT")[0].count == 3
-    feed(ml.MAVLink_mission_request_list_message(1, 0, 0))
-    assert link.take("MISSION_COUNT")[0].count == 3
+    for station in (dronekit, (255, 190)):  # both see the three items as stored
+        feed(ml.MAVLink_mission_request_list_message(1, 0, 0), src=station)
+        assert link.take("MISSION_COUNT")[0].count == 3
+        feed(ml.MAVLink_mission_request_int_message(1, 0, 2, 0), src=station)
+        assert link.take("MISSION_ITEM_INT")[0].x == round((lat + 5e-5) * 1e7)
+
+
+def test_a_px4_stations_mission_is_downloaded_as_stored_by_an_ardupilot_station(vehicle):
+    """No home is put ahead of a PX4 station's mission: the items keep their numbers for every station (what
+    MISSION_CURRENT and MISSION_SET_CURRENT count)."""
+    ap, link, feed = vehicle
+    feed(ml.MAVLink_mission_count_message(1, 1, 2, 0))
+    feed(wire_int(0))
+    feed(wire_int(1))
+    assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_ACCEPTED
+    feed(ml.MAVLink_request_data_stream_message(0, 0, 0, 4, 1), src=(255, 0))
+    feed(ml.MAVLink_mission_request_list_message(1, 0, 0), src=(255, 0))
+    assert link.take("MISSION_COUNT")[0].count == 2
+    feed(ml.MAVLink_mission_request_message(1, 0, 0, 0), src=(255, 0))
+    (first,) = link.take("MISSION_ITEM")
+    assert (first.seq, first.frame, first.x) == (0, ml.MAV_FRAME_LOCAL_NED, pytest.approx(1.0))
 
 
 # --- mission files -----------------------------------------------------------------------------

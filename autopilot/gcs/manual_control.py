@@ -114,6 +114,20 @@ def override_pulses(msg: Any, before: list[int | None]) -> tuple[list[int | None
     return out, refused, taken
 
 
+def aux_pulses(msg: Any, before: list[int | None]) -> list[int | None]:
+    """Channels 5-8 after an RC_CHANNELS_OVERRIDE: nothing flies them (no mode channel, no auxiliary
+    functions), RC_CHANNELS reports them back (DroneKit's override example sets channels 5 and 6). A pulse
+    outside PWM_ACCEPTED is not taken; UINT16_MAX keeps the channel; 0 gives it back."""
+    out = list(before)
+    for i in range(4):
+        v = int(getattr(msg, f"chan{i + 5}_raw"))
+        if v == RC_RELEASE:
+            out[i] = None
+        elif PWM_ACCEPTED[0] <= v <= PWM_ACCEPTED[1]:
+            out[i] = v
+    return out
+
+
 def sticks_from_pulses(pulses: list[int | None]) -> Sticks:
     def unit(v: int | None) -> float:
         if v is None:
@@ -147,6 +161,7 @@ class ManualControl:
         self.heard_t = -math.inf  # vehicle time of the last one
         self.heard_wall = -math.inf  # and the station's clock (Failsafes.wall_clock)
         self.pulses: list[int | None] = [None] * 4
+        self.aux_pulses: list[int | None] = [None] * 4  # override channels 5-8: flown by nothing, reported back
         # the commander's mode request count just after ArduCopter's LOITER (5) was accepted from a station
         # speaking ArduPilot's modes (-1: none): while no other mode request or hold came since, it is a pilot's
         # LOITER, which takes sticks (PX4's Hold, BRAKE, a reposition, an orbit, a failsafe's hold do not)
@@ -212,6 +227,7 @@ def rc_channels_override(ap: Autopilot, msg: Any) -> None:
     if int(msg.target_system) != ap.sysid or int(msg.target_component) not in (0, ap.compid):
         return
     m = ap.manual
+    m.aux_pulses = aux_pulses(msg, m.aux_pulses)
     pulses, refused, taken = override_pulses(msg, m.pulses)
     if refused:
         m.refuse(ap, "RC override refused: " + "; ".join(refused))
@@ -243,6 +259,7 @@ def _on_loss(ap: Autopilot) -> None:
     m.lost_announced = True
     if m.source == RC_OVERRIDE:
         m.pulses = [None] * 4  # ArduPilot drops a timed-out override: a later partial one starts from the centre
+        m.aux_pulses = [None] * 4
     c = ap.commander
     if not (c.status.armed and c.status.flying):
         return

@@ -6,15 +6,15 @@ at once; a request not answered within REQUEST_TIMEOUT_S is sent again, up to MA
 times, then the upload is cancelled. All on the autopilot clock (sim time in lockstep).
 Each item is validated on arrival: the first bad one ends the upload with its error code
 and a STATUSTEXT; the previous mission stays. A client that sends MISSION_ITEM is answered
-with MISSION_REQUEST from then on. A station for which ``old_requests`` holds (one speaking ArduPilot's:
-DroneKit answers MISSION_REQUEST only, MAVProxy either) is asked the other way on each retry until its first
-item comes, so an upload from a client that ignores MISSION_REQUEST_INT goes on after one time-out instead
-of being cancelled (DroneKit's ``commands.upload()`` timed out). MISSION_COUNT 0 clears.
+with MISSION_REQUEST from then on. A station for which ``old_requests`` holds (one speaking ArduPilot's) is
+asked with MISSION_REQUEST from the start, as ArduPilot asks: DroneKit answers nothing else (its
+``commands.upload()`` timed out), MAVProxy answers either with MISSION_ITEM_INT. Either item type is taken
+in reply. MISSION_COUNT 0 clears.
 
 Download (the ground station requests): MISSION_REQUEST_LIST -> MISSION_COUNT, then each
 MISSION_REQUEST_INT / MISSION_REQUEST is answered from the stored mission. The ground
-station drives retries there, so the vehicle keeps no download state. ``home_item`` may put an item
-ahead of the stored ones for the station asking (ArduPilot's home, item 0: mission/service.py).
+station drives retries there, so the vehicle keeps no download state. ``home_item`` may give the station
+asking an item 0 of an empty mission (ArduPilot's home: mission/service.py).
 
 An instance serves one mission_type (mission/handlers.py routes by it); rally points are not supported:
 downloads report 0 items, uploads get UNSUPPORTED. ``validate_all`` checks a whole upload once its last item
@@ -51,7 +51,6 @@ class Upload:
     steps: list[Any] = field(default_factory=list)
     last_request_t: float = 0.0
     retries: int = 0
-    alternate: bool = False  # no item yet: each retry asks the other way (old_requests)
 
 
 def peer_of(msg: Any) -> Peer:
@@ -65,9 +64,9 @@ class MissionProtocol:
                  home_item: Callable[[Any], WireItem | None] | None = None,
                  old_requests: Callable[[Any], bool] | None = None) -> None:
         """store: a MissionStore, or any with items, current, len, replace(items, steps) and clear().
-        home_item: for a download request, an item 0 to give that station ahead of the stored items (None:
-        the stored items as they are). old_requests: whether an upload from the station of this MISSION_COUNT
-        may be asked with MISSION_REQUEST too (see the module text)."""
+        home_item: for a download request while the mission is empty, an item 0 to give that station (None:
+        none, the empty mission). old_requests: whether the upload that this MISSION_COUNT starts is asked
+        with MISSION_REQUEST (see the module text)."""
         self.store = store
         self.home_item = home_item
         self.old_requests = old_requests
@@ -125,7 +124,8 @@ class MissionProtocol:
             self._ack(peer, ml.MAV_MISSION_ACCEPTED)
             return
         # a repeated MISSION_COUNT (our first request was lost) restarts the upload
-        self.upload = Upload(peer, count, alternate=self.old_requests is not None and self.old_requests(msg))
+        old = self.old_requests is not None and self.old_requests(msg)
+        self.upload = Upload(peer, count, use_int=not old)
         self._request(self.upload, t)
 
     def on_item(self, msg: Any, t: float) -> None:
@@ -137,8 +137,8 @@ class MissionProtocol:
             if self._last_done == (peer, int(msg.seq) + 1):  # our final ACK was lost: repeat it
                 self._ack(peer, ml.MAV_MISSION_ACCEPTED)
             return
-        up.use_int = msg.get_type() != "MISSION_ITEM"  # an old client: speak MISSION_REQUEST to it
-        up.alternate = False
+        if msg.get_type() == "MISSION_ITEM":
+            up.use_int = False  # an old client: speak MISSION_REQUEST to it
         expected = len(up.items)
         seq = int(msg.seq)
         if seq != expected:
@@ -185,35 +185,38 @@ class MissionProtocol:
             self._ack(up.peer, ml.MAV_MISSION_OPERATION_CANCELLED)
             return
         up.retries += 1
-        if up.alternate:
-            up.use_int = not up.use_int
         self._request(up, t)
 
     # --- download, clear, current ------------------------------------------------------------
 
     def _home_for(self, msg: Any) -> WireItem | None:
-        return self.home_item(msg) if self.home_item is not None else None
+        """The item 0 of an empty mission for this station, if any."""
+        if self.home_item is None or len(self.store) or int(msg.mission_type) != self.mission_type:
+            return None
+        return self.home_item(msg)
 
     def on_request_list(self, msg: Any) -> None:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
         count = len(self.store) if mtype == self.mission_type else 0
-        if mtype == self.mission_type and self._home_for(msg) is not None:
-            count += 1
+        if self._home_for(msg) is not None:
+            count = 1
         self.send(ml.MAVLink_mission_count_message(peer[0], peer[1], count, mtype))
 
     def on_request(self, msg: Any) -> None:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
-        home = self._home_for(msg) if mtype == self.mission_type else None
-        shift = 0 if home is None else 1
-        if mtype != self.mission_type or not 0 <= seq < len(self.store) + shift:
+        as_int = msg.get_type() == "MISSION_REQUEST_INT"
+        home = self._home_for(msg) if seq == 0 else None
+        if home is not None:
+            self.send(to_message(home, peer, False, as_int, self.mission_type))
+            return
+        if mtype != self.mission_type or not 0 <= seq < len(self.store):
             self._ack(peer, ml.MAV_MISSION_INVALID_SEQUENCE, mtype)
             return
-        item = home if home is not None and seq == 0 else self.store.items[seq - shift]._replace(seq=seq)
-        as_int = msg.get_type() == "MISSION_REQUEST_INT"
-        current = seq == self.store.current + shift and self.mission_type == ml.MAV_MISSION_TYPE_MISSION
+        item = self.store.items[seq]
+        current = seq == self.store.current and self.mission_type == ml.MAV_MISSION_TYPE_MISSION
         self.send(to_message(item, peer, current, as_int, self.mission_type))
 
     def on_clear_all(self, msg: Any, ack: bool = True) -> None:

@@ -17,7 +17,7 @@ from autopilot.mission import commands, handlers, telemetry  # noqa: F401  (fill
 from autopilot.mission.circle_mode import CircleMode
 from autopilot.mission.executor import MissionExecutor
 from autopilot.mission.items import WireItem
-from autopilot.mission.plan import HomeItem, PlanLimits, Step, parse_upload_item
+from autopilot.mission.plan import PlanLimits, Step, parse_upload_item
 from autopilot.mission.protocol import MissionProtocol
 from autopilot.mission.rtl import ReturnToLaunch
 from autopilot.mission.store import MissionStore
@@ -56,14 +56,13 @@ class MissionService:
         self.force_current = False
 
     def ardupilot_home_item(self, msg: Any) -> WireItem | None:
-        """ArduPilot's missions begin with home, item 0, never flown: DroneKit's ``commands`` (it asks for item 0
-        even of an empty mission and waits for it for ever: ``commands.download()`` timed out; its ``clear()``
-        keeps that item for the upload) and MAVProxy's ``wp list`` read them so. A station speaking ArduPilot's
-        gets one ahead of a stored mission that has none (a PX4 station's upload, or none yet); its upload
-        brings it back, taken as ArduPilot's home item (plan.HomeItem)."""
+        """ArduPilot's missions begin with home, item 0, never flown, and so are never empty: DroneKit's
+        ``commands`` asks for item 0 even of an empty mission and waited for it for ever (``commands.download()``
+        timed out); its ``clear()`` keeps that item for the upload, which brings it back as ArduPilot's home item
+        (plan.HomeItem). A station speaking ArduPilot's gets it as the empty mission's only item. (Only then: put
+        ahead of a PX4 station's mission, every item's number would differ between the two stations, in
+        MISSION_CURRENT and MISSION_SET_CURRENT too.)"""
         if self.ap.mode_styles.style(msg) != ARDUPILOT:
-            return None
-        if len(self.store) and isinstance(self.store.steps[0], HomeItem):
             return None
         lat, lon, alt = self.ap.home
         return WireItem(0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_WAYPOINT, 1, (0.0, 0.0, 0.0, 0.0), lat, lon, alt)
