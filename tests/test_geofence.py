@@ -25,6 +25,7 @@ from autopilot.mission.fence import (
     Geofence,
     Shape,
     compile_fence,
+    hold_point,
     parse_fence_item,
 )
 from autopilot.mission.items import WireItem
@@ -259,11 +260,20 @@ def test_a_mission_that_leaves_the_fence_is_refused_at_its_start():
             assert ack_result(b.command(arm, 0), arm) == ml.MAV_RESULT_ACCEPTED
 
 
+def test_a_breachs_hold_point_is_back_along_the_path_flown():
+    """The latest position checked inside that is HOLD_BACK_M (0.5 m) or more from the breach; where none is,
+    the oldest kept; none without any."""
+    track = [(0.0, 0.0, -2.0), (1.0, 0.0, -2.0), (2.0, 0.0, -2.0), (2.6, 0.0, -2.0), (2.9, 0.0, -2.0)]
+    assert hold_point(track, (3.1, 0.0, -2.0)) == (2.6, 0.0, -2.0)
+    assert hold_point(track[3:], (3.0, 0.0, -2.0)) == (2.6, 0.0, -2.0)  # 0.4 m only: the oldest
+    assert hold_point([], (3.0, 0.0, -2.0)) is None
+
+
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
     """A 6 m square about home, on the EKF: a reposition outside it is refused (PX4's navigator); flown out on
-    the sticks (POSCTL), the breach holds (GF_ACTION 2, PX4's default: POSCTL becomes Hold) at the fence;
-    back inside (a reposition) is announced once."""
+    the sticks (POSCTL), the breach holds (GF_ACTION 2, PX4's default: POSCTL becomes Hold) back inside the
+    fence; back inside is announced once, and a reposition inside is flown."""
     with SilSession(speed="max", seed=71, airframe=airframe) as (sil, gs):
         gs.wait_heartbeat()
         upload(gs, polygon(POLY_IN, SQUARE), mission_type=FENCE)
@@ -282,7 +292,9 @@ def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
         gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "Hold", stream)  # POSCTL gave way
         gs.wait_sim_time(3.0, stream)  # Hold takes no sticks
         x = gs.position()[0]
-        assert x == pytest.approx(3.0, abs=0.6), x  # braked at the fence, not at 8 m nor flown on
+        # braked and held back inside, HOLD_BACK_M along the path flown (it held at the edge, where the estimate's
+        # wander took it out and in again: a second "back inside", a reposition cancelled by a new breach)
+        assert 2.0 < x < 3.0 - 0.25, x
         holds_at = gs.position()
         gs.wait_sim_time(2.0, stream)
         assert math.dist(gs.position(), holds_at) < 0.15  # (the EKF's estimate)

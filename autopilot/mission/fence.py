@@ -25,12 +25,15 @@ once by GF_ACTION, PX4's numbers: 0 none, 1 warning only, 2 hold (default, as PX
 hover it circles), 3 return, 4 terminate (motors off until a restart, as PX4's flight termination), 5 land. A
 stronger action already flying goes on (a landing always; a return for hold and land; a hold for hold). The
 breach stays latched until the vehicle has been inside for REARM_S: then "back inside" is announced and a new
-breach acts again (no flapping at the edge). Outside on the ground, SYS_STATUS's geofence health and
-PREARM_CHECK bits are clear and arming is refused (GF_ACTION above 0), unless forced; a DO_REPOSITION (MAVSDK's
-goto_location) to a target outside is refused (GF_ACTION 2 and above), as PX4's navigator does, and a mission
-whose points (waypoints, loiters, take-offs, orbits) leave the fence is refused at its start (PX4 checks its
-feasibility before flight; here not at upload). Not checked: offboard or GUIDED targets (the breach catches
-those).
+breach acts again (no flapping at the edge). A hold (GF_ACTION 2, or one already flying) holds back inside, at
+the latest position checked inside that is HOLD_BACK_M or more back along the path flown (of the last
+INSIDE_TRACK checks), not where the breach was seen: held at the edge, the estimate's wander (~0.1 m) took it
+in and out, a "back inside" and a new breach every few seconds, a reposition cancelled by the next. Outside on
+the ground, SYS_STATUS's geofence health and PREARM_CHECK bits are clear and arming is refused (GF_ACTION
+above 0), unless forced; a DO_REPOSITION (MAVSDK's goto_location) to a target outside is refused (GF_ACTION 2
+and above), as PX4's navigator does, and a mission whose points (waypoints, loiters, take-offs, orbits) leave
+the fence is refused at its start (PX4 checks its feasibility before flight; here not at upload). Not checked:
+offboard or GUIDED targets (the breach catches those).
 MAV_CMD_DO_FENCE_ENABLE (param1 0 / 1) turns the checks off and on (enabled while outside in flight, the next
 check breaches). Rally points (mission_type RALLY) are not supported.
 """
@@ -45,6 +48,7 @@ from autopilot.commander import ACCEPTED, DENIED
 from autopilot.gcs.commands import Params, command, terminate
 from autopilot.gcs.tick_hooks import tick_hook
 from autopilot.geo import global_to_local
+from autopilot.guidance.goals import PositionGoal
 from autopilot.mission.items import GLOBAL_FRAMES, WireItem, command_name
 from autopilot.mission.plan import ItemRejected
 from autopilot.mission.protocol import MissionProtocol
@@ -66,6 +70,8 @@ MAX_FENCE_ITEMS = 256  # the check runs a few times a second over every shape: a
 MIN_AREA_M2 = 0.01
 CHECK_PERIOD_S = 0.2  # PX4's navigator checks its geofence at 5 Hz
 REARM_S = 1.0  # inside this long after a breach: announced, and a new breach acts again (no flapping at the edge)
+HOLD_BACK_M = 0.5  # a breach's hold this far back inside along the path flown (the estimate wanders ~0.1 m)
+INSIDE_TRACK = 15  # positions checked inside kept for that (3 s at CHECK_PERIOD_S)
 GF_NONE, GF_WARN, GF_HOLD, GF_RTL, GF_TERMINATE, GF_LAND = range(6)
 CEILING_MARGIN_M = 0.5  # a return flies this far below GF_MAX_VER_DIST (half of it where that is under 1 m)
 
@@ -259,6 +265,7 @@ class Geofence:
         self.breaches = 0
         self._next_check_t = -math.inf
         self._inside_since: float | None = None
+        self._inside_track: list[Vec3] = []  # in flight: the latest positions checked inside (a hold's point)
         ap.mission.executor.position_refusal = self._mission_point_refusal  # a mission's points, at its start
 
     def _mission_point_refusal(self, pos_ned: Vec3) -> str:
@@ -337,11 +344,29 @@ def _act(ap: Autopilot, action: int, why: str) -> str:
     if action == GF_LAND and c.set_mode(FlightMode.AUTO_LAND, ap.t)[0] == ACCEPTED:
         return "landing"
     if mode in (FlightMode.AUTO_LOITER, FlightMode.ORBIT) and c.activity is None:
+        _hold_inside(ap)
         return "hold continues"
     c.hold(ap.t, ap.state)
     if c.status.mode == FlightMode.AUTO_LOITER:
+        _hold_inside(ap)
         return "holding"
     return "circling" if c.status.mode == FlightMode.ORBIT else f"{c.status.mode.label} continues"
+
+
+def hold_point(track: list[Vec3], breach: Vec3) -> Vec3 | None:
+    """The latest of the positions checked inside (oldest first) HOLD_BACK_M or more from the breach, else the
+    oldest; None without any."""
+    for p in reversed(track):
+        if math.dist(p, breach) >= HOLD_BACK_M:
+            return p
+    return track[0] if track else None
+
+
+def _hold_inside(ap: Autopilot) -> None:
+    """A hover hold's point moved back inside the fence (hold_point)."""
+    point = hold_point(ap.fence._inside_track, ap.state.pos_ned)
+    if point is not None and ap.commander.status.mode == FlightMode.AUTO_LOITER:
+        ap.navigator.set_position_goal(PositionGoal(point, None, None, None, None))
 
 
 @command(ml.MAV_CMD_DO_FENCE_ENABLE)
@@ -373,6 +398,7 @@ def check_geofence(ap: Autopilot) -> None:
     pos = ap.state.pos_ned
     if not f.active:
         f.outside = f.breached = False
+        f._inside_track.clear()
         return
     if not ap.estimator_valid or c.estimator_failsafe.gps_lost or not all(math.isfinite(x) for x in pos):
         return  # no verdict on an estimate that is none
@@ -382,7 +408,12 @@ def check_geofence(ap: Autopilot) -> None:
     if not (st.armed and st.flying):
         f.breached = False  # on the ground: the next flight starts inside or is refused
         f._inside_since = None
+        f._inside_track.clear()
         return
+    if not why:
+        f._inside_track.append(pos)
+        if len(f._inside_track) > INSIDE_TRACK:
+            del f._inside_track[0]
     if why:
         f._inside_since = None
         if not f.breached:
