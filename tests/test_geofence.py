@@ -9,7 +9,7 @@ import math
 import pytest
 from airframe_sets import ALL_AIRFRAMES, HOVER_AIRFRAMES
 from test_gcs_services import Bench, ack_result, of
-from test_manual_control import stick_stream
+from test_manual_control import send_override, stick_stream
 
 from airframes import load_airframe
 from autopilot.app import DEFAULT_HOME
@@ -260,13 +260,22 @@ def test_a_mission_that_leaves_the_fence_is_refused_at_its_start():
             assert ack_result(b.command(arm, 0), arm) == ml.MAV_RESULT_ACCEPTED
 
 
-def test_a_breachs_hold_point_is_back_along_the_path_flown():
-    """The latest position checked inside that is HOLD_BACK_M (0.5 m) or more from the breach; where none is,
-    the oldest kept; none without any."""
-    track = [(0.0, 0.0, -2.0), (1.0, 0.0, -2.0), (2.0, 0.0, -2.0), (2.6, 0.0, -2.0), (2.9, 0.0, -2.0)]
-    assert hold_point(track, (3.1, 0.0, -2.0)) == (2.6, 0.0, -2.0)
-    assert hold_point(track[3:], (3.0, 0.0, -2.0)) == (2.6, 0.0, -2.0)  # 0.4 m only: the oldest
-    assert hold_point([], (3.0, 0.0, -2.0)) is None
+def test_a_breachs_hold_point_is_clear_inside_the_fence_as_it_is_now():
+    """The latest position checked inside in the last 3 s that is 0.5 m clear inside the fence now (all round and
+    above); else the latest inside at all; none where the track is stale or the fence moved past it."""
+    g = Geofence.__new__(Geofence)  # the geometry alone: a 3 m half-width square, no limits
+    g.store = type("S", (), {})()
+    g.store.shapes = compile_fence([FencePoint(POLY_IN, n, e, 4.0) for n, e in SQUARE])
+    g.max_hor_dist_m = g.max_ver_dist_m = 0.0
+    track = [(t, (x, 0.0, -2.0)) for t, x in ((0.0, 1.0), (0.2, 2.0), (0.4, 2.4), (0.6, 2.7), (0.8, 2.95))]
+    assert hold_point(track, 1.0, g.violation) == (2.4, 0.0, -2.0)  # 0.6 m inside; 2.7 is 0.3 m only
+    assert hold_point(track[3:], 1.0, g.violation) == (2.95, 0.0, -2.0)  # none clear: the latest inside
+    assert hold_point(track, 3.5, g.violation) == (2.95, 0.0, -2.0)  # 3 s: the older ones are stale
+    assert hold_point(track, 9.0, g.violation) is None
+    g.max_ver_dist_m = 2.3  # a lower ceiling since: 2 m up is 0.3 m under it, inside but not clear
+    assert hold_point(track, 1.0, g.violation) == (2.95, 0.0, -2.0)
+    g.max_hor_dist_m = 1.5  # and a 1.5 m cylinder: only the first is inside
+    assert hold_point(track, 1.0, g.violation) == (1.0, 0.0, -2.0)
 
 
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
@@ -305,6 +314,27 @@ def test_a_breach_holds_at_the_fence_and_back_inside_is_announced(airframe):
         gs.wait_sim_time(2.0)
         assert gs.statustexts.count("geofence: back inside") == 1
         assert sum("geofence breached" in t for t in gs.statustexts) == 1  # once: no flapping at the edge
+        assert sil.alive()
+
+
+@pytest.mark.parametrize("airframe", HOVER_AIRFRAMES[:1])
+def test_a_breach_in_a_pilots_loiter_on_the_sticks_holds_inside(airframe):
+    """ArduCopter's LOITER flown on RC overrides (MAVProxy's `mode LOITER`, `rc 2 1300`): the breach holds,
+    back inside, and the sticks fly no more (it said "hold continues" and the sticks flew on out of the fence).
+    One airframe: the breach's hold is the one of the test above, flown on every hovering airframe."""
+    with SilSession(speed="max", seed=72, airframe=airframe) as (sil, gs):
+        gs.wait_heartbeat()
+        upload(gs, polygon(POLY_IN, SQUARE), mission_type=FENCE)
+        ensure_airborne(gs, 2.0)
+        pulses = [1500, 1500, 1500, 1500]
+        stream = stick_stream(gs, lambda v: send_override(gs, v), pulses, rate_hz=2.0)
+        assert gs.command(ml.MAV_CMD_DO_SET_MODE, 1, 5, 0, each=stream) == ml.MAV_RESULT_ACCEPTED  # LOITER
+        pulses[1] = 1250  # pitch forward
+        gs.wait_until(lambda: any("geofence breached" in t for t in gs.statustexts), 20.0, "the breach", stream)
+        assert any("geofence breached: outside the inclusion fence: holding" in t for t in gs.statustexts)
+        gs.wait_sim_time(4.0, stream)  # the stick still forward
+        assert 2.0 < gs.position()[0] < 3.0 - 0.25  # held back inside, not flown on
+        assert sum("geofence breached" in t for t in gs.statustexts) == 1
         assert sil.alive()
 
 

@@ -287,6 +287,27 @@ def test_dronekits_mission_round_trip_the_ardupilot_way(vehicle):
         assert link.take("MISSION_ITEM_INT")[0].x == round((lat + 5e-5) * 1e7)
 
 
+def test_an_ardupilot_station_that_only_answers_the_int_form_gets_it_after_two_retries(vehicle):
+    """A station taken for an ArduPilot one (its stream request) that ignores MISSION_REQUEST: after two unanswered
+    retries the requests alternate, and the upload goes on in the form it answers."""
+    ap, link, feed = vehicle
+    feed(ml.MAVLink_request_data_stream_message(0, 0, 0, 4, 1))
+    feed(ml.MAVLink_mission_count_message(1, 1, 2, 0))
+    asked = []
+    t_us = 1000
+    while "MISSION_REQUEST_INT" not in asked:
+        t_us += 4000
+        ap.tick(t_us)
+        asked += [m.get_type() for m in link.sent if m.get_type().startswith("MISSION_REQUEST")]
+        link.sent.clear()
+        assert t_us < 1000 + 1e6 * 4 * REQUEST_TIMEOUT_S
+    assert asked == ["MISSION_REQUEST"] * 3 + ["MISSION_REQUEST_INT"]  # the count's, two retries, then the other
+    feed(wire_int(0))
+    assert [m.seq for m in link.take("MISSION_REQUEST_INT")] == [1]
+    feed(wire_int(1))
+    assert link.take("MISSION_ACK")[0].type == ml.MAV_MISSION_ACCEPTED and len(ap.mission.store) == 2
+
+
 def test_a_px4_stations_mission_is_downloaded_as_stored_by_an_ardupilot_station(vehicle):
     """No home is put ahead of a PX4 station's mission: the items keep their numbers for every station (what
     MISSION_CURRENT and MISSION_SET_CURRENT count)."""

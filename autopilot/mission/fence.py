@@ -25,10 +25,11 @@ once by GF_ACTION, PX4's numbers: 0 none, 1 warning only, 2 hold (default, as PX
 hover it circles), 3 return, 4 terminate (motors off until a restart, as PX4's flight termination), 5 land. A
 stronger action already flying goes on (a landing always; a return for hold and land; a hold for hold). The
 breach stays latched until the vehicle has been inside for REARM_S: then "back inside" is announced and a new
-breach acts again (no flapping at the edge). A hold (GF_ACTION 2, or one already flying) holds back inside, at
-the latest position checked inside that is HOLD_BACK_M or more back along the path flown (of the last
-INSIDE_TRACK checks), not where the breach was seen: held at the edge, the estimate's wander (~0.1 m) took it
-in and out, a "back inside" and a new breach every few seconds, a reposition cancelled by the next. Outside on
+breach acts again (no flapping at the edge). A hold (GF_ACTION 2, or one already flying: a pilot's LOITER on the
+sticks, a reposition, whose leg and speed caps end) holds back inside, at the latest position checked inside in
+the last TRACK_S that is HOLD_BACK_M or more inside the fence as it is now (hold_point), else the latest inside
+it at all, not where the breach was seen: held at the edge, the estimate's wander (~0.1 m) took it in and out,
+a "back inside" and a new breach every few seconds, a reposition cancelled by the next. Outside on
 the ground, SYS_STATUS's geofence health and PREARM_CHECK bits are clear and arming is refused (GF_ACTION
 above 0), unless forced; a DO_REPOSITION (MAVSDK's goto_location) to a target outside is refused (GF_ACTION 2
 and above), as PX4's navigator does, and a mission whose points (waypoints, loiters, take-offs, orbits) leave
@@ -41,6 +42,7 @@ check breaches). Rally points (mission_type RALLY) are not supported.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -70,8 +72,9 @@ MAX_FENCE_ITEMS = 256  # the check runs a few times a second over every shape: a
 MIN_AREA_M2 = 0.01
 CHECK_PERIOD_S = 0.2  # PX4's navigator checks its geofence at 5 Hz
 REARM_S = 1.0  # inside this long after a breach: announced, and a new breach acts again (no flapping at the edge)
-HOLD_BACK_M = 0.5  # a breach's hold this far back inside along the path flown (the estimate wanders ~0.1 m)
-INSIDE_TRACK = 15  # positions checked inside kept for that (3 s at CHECK_PERIOD_S)
+HOLD_BACK_M = 0.5  # a breach's hold this far inside the fence where it can (the estimate wanders ~0.1 m)
+TRACK_S = 3.0  # positions checked inside this recently are a breach's hold points
+CLEARANCE_DIRECTIONS = tuple((math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8))
 GF_NONE, GF_WARN, GF_HOLD, GF_RTL, GF_TERMINATE, GF_LAND = range(6)
 CEILING_MARGIN_M = 0.5  # a return flies this far below GF_MAX_VER_DIST (half of it where that is under 1 m)
 
@@ -265,7 +268,7 @@ class Geofence:
         self.breaches = 0
         self._next_check_t = -math.inf
         self._inside_since: float | None = None
-        self._inside_track: list[Vec3] = []  # in flight: the latest positions checked inside (a hold's point)
+        self._inside_track: list[tuple[float, Vec3]] = []  # in flight: (t, position) checked inside, oldest first
         ap.mission.executor.position_refusal = self._mission_point_refusal  # a mission's points, at its start
 
     def _mission_point_refusal(self, pos_ned: Vec3) -> str:
@@ -344,6 +347,10 @@ def _act(ap: Autopilot, action: int, why: str) -> str:
     if action == GF_LAND and c.set_mode(FlightMode.AUTO_LAND, ap.t)[0] == ACCEPTED:
         return "landing"
     if mode in (FlightMode.AUTO_LOITER, FlightMode.ORBIT) and c.activity is None:
+        if ap.manual.pilot_loiter(ap):
+            c.hold(ap.t, ap.state)  # a pilot's LOITER on the sticks: a hold of the autopilot's own (no sticks)
+            _hold_inside(ap)
+            return "holding"
         _hold_inside(ap)
         return "hold continues"
     c.hold(ap.t, ap.state)
@@ -353,19 +360,34 @@ def _act(ap: Autopilot, action: int, why: str) -> str:
     return "circling" if c.status.mode == FlightMode.ORBIT else f"{c.status.mode.label} continues"
 
 
-def hold_point(track: list[Vec3], breach: Vec3) -> Vec3 | None:
-    """The latest of the positions checked inside (oldest first) HOLD_BACK_M or more from the breach, else the
-    oldest; None without any."""
-    for p in reversed(track):
-        if math.dist(p, breach) >= HOLD_BACK_M:
+def clear_inside(violation: Callable[[Vec3], str], p: Vec3) -> bool:
+    """p, and every point HOLD_BACK_M from it in eight horizontal directions and above it, inside the fence."""
+    n, e, d = p
+    if violation(p) or violation((n, e, d - HOLD_BACK_M)):
+        return False
+    return not any(violation((n + HOLD_BACK_M * c, e + HOLD_BACK_M * s, d)) for c, s in CLEARANCE_DIRECTIONS)
+
+
+def hold_point(track: list[tuple[float, Vec3]], t: float, violation: Callable[[Vec3], str]) -> Vec3 | None:
+    """Of the positions checked inside in the last TRACK_S (oldest first), the latest HOLD_BACK_M clear inside the
+    fence as it is now (``violation``: "" inside), else the latest inside it at all; None without any (a fence
+    changed since, a track left stale by an estimator outage, a fence enabled outside)."""
+    recent = [p for tp, p in track if t - tp <= TRACK_S]
+    for p in reversed(recent):
+        if clear_inside(violation, p):
             return p
-    return track[0] if track else None
+    for p in reversed(recent):
+        if not violation(p):
+            return p
+    return None
 
 
 def _hold_inside(ap: Autopilot) -> None:
-    """A hover hold's point moved back inside the fence (hold_point)."""
-    point = hold_point(ap.fence._inside_track, ap.state.pos_ned)
+    """A hover hold's point moved back inside the fence (hold_point), at rest (a reposition's caps end)."""
+    f = ap.fence
+    point = hold_point(f._inside_track, ap.t, f.violation)
     if point is not None and ap.commander.status.mode == FlightMode.AUTO_LOITER:
+        ap.navigator.set_speed_limits(None)
         ap.navigator.set_position_goal(PositionGoal(point, None, None, None, None))
 
 
@@ -411,8 +433,8 @@ def check_geofence(ap: Autopilot) -> None:
         f._inside_track.clear()
         return
     if not why:
-        f._inside_track.append(pos)
-        if len(f._inside_track) > INSIDE_TRACK:
+        f._inside_track.append((ap.t, pos))
+        while f._inside_track and ap.t - f._inside_track[0][0] > TRACK_S:
             del f._inside_track[0]
     if why:
         f._inside_since = None

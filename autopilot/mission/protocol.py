@@ -9,7 +9,8 @@ and a STATUSTEXT; the previous mission stays. A client that sends MISSION_ITEM i
 with MISSION_REQUEST from then on. A station for which ``old_requests`` holds (one speaking ArduPilot's) is
 asked with MISSION_REQUEST from the start, as ArduPilot asks: DroneKit answers nothing else (its
 ``commands.upload()`` timed out), MAVProxy answers either with MISSION_ITEM_INT. Either item type is taken
-in reply. MISSION_COUNT 0 clears.
+in reply. Where even the first item does not come after two retries, the later ones alternate the two forms
+(a modern station taken for an ArduPilot one). MISSION_COUNT 0 clears.
 
 Download (the ground station requests): MISSION_REQUEST_LIST -> MISSION_COUNT, then each
 MISSION_REQUEST_INT / MISSION_REQUEST is answered from the stored mission. The ground
@@ -51,6 +52,7 @@ class Upload:
     steps: list[Any] = field(default_factory=list)
     last_request_t: float = 0.0
     retries: int = 0
+    either_form: bool = False  # asked the old way for ArduPilot's sake: may try the other before any item came
 
 
 def peer_of(msg: Any) -> Peer:
@@ -125,7 +127,7 @@ class MissionProtocol:
             return
         # a repeated MISSION_COUNT (our first request was lost) restarts the upload
         old = self.old_requests is not None and self.old_requests(msg)
-        self.upload = Upload(peer, count, use_int=not old)
+        self.upload = Upload(peer, count, use_int=not old, either_form=old)
         self._request(self.upload, t)
 
     def on_item(self, msg: Any, t: float) -> None:
@@ -139,6 +141,7 @@ class MissionProtocol:
             return
         if msg.get_type() == "MISSION_ITEM":
             up.use_int = False  # an old client: speak MISSION_REQUEST to it
+        up.either_form = False
         expected = len(up.items)
         seq = int(msg.seq)
         if seq != expected:
@@ -185,6 +188,8 @@ class MissionProtocol:
             self._ack(up.peer, ml.MAV_MISSION_OPERATION_CANCELLED)
             return
         up.retries += 1
+        if up.either_form and up.retries > 2:
+            up.use_int = not up.use_int
         self._request(up, t)
 
     # --- download, clear, current ------------------------------------------------------------
