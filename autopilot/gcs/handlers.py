@@ -91,12 +91,12 @@ def set_mode(ap: Autopilot, msg: Any) -> None:
 
 @handles("REQUEST_DATA_STREAM")
 def request_data_stream(ap: Autopilot, msg: Any) -> None:
-    """ArduPilot's stream request: MAVProxy, DroneKit and Mission Planner send it on connecting (PX4 and its
-    stations never do), so the station speaks ArduPilot's from here on (mode_style.py): its HEARTBEAT carries
-    ArduCopter's mode numbers and it gets EKF_STATUS_REPORT. DroneKit's connect cannot go on before both: it
-    raises on a mode number the ArduCopter table lacks, and ``is_armable`` waits for the EKF report. The rates
-    asked for are not taken: the streams are one set for every station on the link (SET_MESSAGE_INTERVAL
-    changes them for all), at rates that are ArduPilot's default 4 Hz or more."""
+    """ArduPilot's stream request: DroneKit and Mission Planner send it on connecting, MAVProxy every 15 s once it
+    has seen the vehicle (PX4 and its stations never do), so the station speaks ArduPilot's from here on
+    (mode_style.py): its HEARTBEAT carries ArduCopter's mode numbers and it gets EKF_STATUS_REPORT. DroneKit's
+    connect cannot go on before both: it raises on a mode number the ArduCopter table lacks, and ``is_armable``
+    waits for the EKF report. The rates asked for are not taken: the streams are one set for every station on
+    the link (SET_MESSAGE_INTERVAL changes them for all), at rates that are ArduPilot's default 4 Hz or more."""
     if msg.target_system not in (0, ap.sysid):
         return
     ap.mode_styles.learn(msg, ARDUPILOT)
