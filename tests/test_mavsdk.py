@@ -267,7 +267,7 @@ def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches
         gs.wait_until(lambda: any("geofence breached" in t for t in gs.statustexts), 20.0, "the breach", stream)
         gs.wait_until(lambda: gs.px4_mode == (4, 3), 3.0, "Hold after the breach", stream)  # OFFBOARD gave way
         gs.wait_sim_time(3.0, stream)
-        assert abs(gs.position()[0] - 3.0) < 0.6, gs.position()
+        assert 2.0 < gs.position()[0] < 3.0 - 0.25, gs.position()  # held back inside the 3 m edge (fence.py)
 
         fence.clear_geofence()
         gs.wait_until(lambda: not gs.latest["SYS_STATUS"].onboard_control_sensors_present & geofence_bit, 3.0,
