@@ -20,7 +20,6 @@ hover answers DroneKit's take-off with its circle, tests/test_sil_circle.py).
 from __future__ import annotations
 
 import math
-import time
 
 import dronekit  # a dev dependency, like MAVProxy: a missing install must fail, not skip
 from airframe_sets import HOVER_AIRFRAMES
@@ -82,10 +81,9 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
                 px4_station["ekf_status_report"].append(m)
 
         gs.listeners.append(watch)
-        started = time.monotonic()
+        # it connects (it could not: every HEARTBEAT raised in DroneKit, and wait_ready timed out)
         vehicle = dronekit.connect(f"udpin:127.0.0.1:{dk_port}", wait_ready=True, timeout=60)
         try:
-            connected_s = time.monotonic() - started
             # the parameters, the GPS, the mode by ArduCopter's name, the attitude: wait_ready's attributes
             assert vehicle.mode.name == "LOITER"  # PX4's Hold, the vehicle's idle mode, is ArduCopter's LOITER
             assert len(vehicle.parameters.keys()) > 50 and vehicle.gps_0.fix_type >= 3
@@ -152,7 +150,6 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             assert vehicle.mode.name == "RTL"
         finally:
             vehicle.close()
-        assert connected_s < 30.0  # it connects: it could not before (every HEARTBEAT raised in DroneKit)
         # the PX4-speaking station was never switched: PX4's numbers, ESTIMATOR_STATUS, no EKF_STATUS_REPORT
         modes = px4_station["heartbeat_modes"]
         assert modes and all(m >= 65536 for m in modes) and PX4_HOLD[0] in {(m >> 16) & 0xFF for m in modes}

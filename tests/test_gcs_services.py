@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import struct
-import time
 from typing import Any
 
 import pytest
@@ -385,6 +384,7 @@ def test_rc_channels_report_the_sticks_flown_from_either_input():
     the input the sticks come from: an override's channels as sent (a channel given back at its centre), a
     joystick's axes as ArduCopter's channel pulses; with no fresh input there are no channels."""
     b = Bench()
+    b.ap.commander.failsafes.wall_clock = lambda: b.ap.t  # the station's clock runs with the vehicle's here
     (rc,) = of(b.tick(63), "RC_CHANNELS")[-1:]  # 4 Hz
     assert rc.chancount == 0 and rc.chan1_raw == rc.chan18_raw == 65535 and rc.rssi == 255
     override = [1600, 65535, 1700, 0] + [65535] * 4  # roll, (pitch as it is), throttle, yaw given back
@@ -399,8 +399,7 @@ def test_rc_channels_report_the_sticks_flown_from_either_input():
     b.send(ml.MAVLink_manual_control_message(1, 500, -1000, 750, 200, 0))
     rc = of(b.tick(63), "RC_CHANNELS")[-1]
     assert [rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw] == [1000, 1250, 1750, 1600]
-    time.sleep(0.6)  # COM_RC_LOSS_T (0.5 s) on the station's clock too (lost on both clocks)
-    rc = of(b.tick(250), "RC_CHANNELS")[-1]
+    rc = of(b.tick(250), "RC_CHANNELS")[-1]  # 1 s: past COM_RC_LOSS_T (0.5 s) on both clocks
     assert rc.chancount == 0 and rc.chan1_raw == 65535
 
 
