@@ -25,7 +25,7 @@ from autopilot.control.base import NO_DISTURBANCE, Disturbance
 from autopilot.gcs.handlers import HANDLERS
 from autopilot.gcs.link import COMPID, SYSID, GcsLink
 from autopilot.gcs.manual_control import ManualControl
-from autopilot.gcs.mode_style import ARDUPILOT, ModeStyles
+from autopilot.gcs.mode_style import ModeStyles
 from autopilot.gcs.telemetry import TelemetryScheduler, peer_variants
 from autopilot.gcs.tick_hooks import TICK_HOOKS
 from autopilot.guidance.circle_motion import make_circle_motion
@@ -166,7 +166,7 @@ class Autopilot:
         """The ground station whose message is being handled speaks ArduPilot's modes (as learnt so far, the
         message in hand included: a mode command teaches its style before it is carried out)."""
         msg = self.current_message
-        return msg is not None and self.mode_styles.style(msg) == ARDUPILOT
+        return msg is not None and self.mode_styles.speaks_ardupilot(msg)
 
     def _notify(self, severity: int, text: str) -> None:
         self.gcs.statustext(severity, text)

@@ -41,6 +41,9 @@ class ModeStyles:
     def style(self, msg: Any) -> str:
         return self._styles.get(self.client_of(msg), PX4)
 
+    def speaks_ardupilot(self, msg: Any) -> bool:
+        return self.style(msg) == ARDUPILOT
+
     def any_ardupilot(self) -> bool:
         return ARDUPILOT in self._styles.values()
 

@@ -347,12 +347,11 @@ def _act(ap: Autopilot, action: int, why: str) -> str:
     if action == GF_LAND and c.set_mode(FlightMode.AUTO_LAND, ap.t)[0] == ACCEPTED:
         return "landing"
     if mode in (FlightMode.AUTO_LOITER, FlightMode.ORBIT) and c.activity is None:
-        if ap.manual.pilot_loiter(ap):
+        pilots = ap.manual.pilot_loiter(ap)
+        if pilots:
             c.hold(ap.t, ap.state)  # a pilot's LOITER on the sticks: a hold of the autopilot's own (no sticks)
-            _hold_inside(ap)
-            return "holding"
         _hold_inside(ap)
-        return "hold continues"
+        return "holding" if pilots else "hold continues"
     c.hold(ap.t, ap.state)
     if c.status.mode == FlightMode.AUTO_LOITER:
         _hold_inside(ap)

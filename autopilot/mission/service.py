@@ -12,7 +12,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED
-from autopilot.gcs.mode_style import ARDUPILOT
 from autopilot.mission import commands, handlers, telemetry  # noqa: F401  (fill the registries)
 from autopilot.mission.circle_mode import CircleMode
 from autopilot.mission.executor import MissionExecutor
@@ -46,7 +45,7 @@ class MissionService:
         self.protocol = MissionProtocol(self.store, ap.gcs.send, ap.gcs.statustext, self.validate,
                                         lambda: self.executor.on_new_mission(ap.t),
                                         home_item=self.ardupilot_home_item,
-                                        old_requests=lambda msg: ap.mode_styles.style(msg) == ARDUPILOT)
+                                        old_requests=lambda msg: ap.mode_styles.speaks_ardupilot(msg))
         commander.mode_entries[FlightMode.AUTO_MISSION] = self.executor.enter
         commander.mode_entries[FlightMode.AUTO_RTL] = self.enter_rtl
         # CIRCLE on a hovering airframe (circle motion, registered after this, replaces it where it cannot hover)
@@ -62,7 +61,7 @@ class MissionService:
         (plan.HomeItem). A station speaking ArduPilot's gets it as the empty mission's only item. (Only then: put
         ahead of a PX4 station's mission, every item's number would differ between the two stations, in
         MISSION_CURRENT and MISSION_SET_CURRENT too.)"""
-        if self.ap.mode_styles.style(msg) != ARDUPILOT:
+        if not self.ap.mode_styles.speaks_ardupilot(msg):
             return None
         lat, lon, alt = self.ap.home
         return WireItem(0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_WAYPOINT, 1, (0.0, 0.0, 0.0, 0.0), lat, lon, alt)
