@@ -56,7 +56,7 @@ from autopilot.transports.endpoints import check_gcs_endpoint, check_sim_endpoin
 from autopilot.transports.udp import UdpTransport
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect.period_costs import PeriodCosts
-from mavlink_dialect.realtime import GcOutOfTheLoop, request_realtime_priority, wait_until
+from mavlink_dialect.realtime import GcOutOfTheLoop, freeze_start_up, request_realtime_priority, wait_until
 
 if TYPE_CHECKING:
     from mavlink_dialect.zenoh_bus import Buses
@@ -192,6 +192,7 @@ class Runner:
 
     def run_lockstep(self) -> None:
         self.sim.watch(self.ap.dt, lockstep=True, floor_s=self.silence_floor_s)
+        freeze_start_up()  # the collections then walk only what the loop makes (mavlink_dialect/realtime.py)
         costs = self.costs
         self.sim.costs = costs
         costs.restart()

@@ -8,7 +8,7 @@ makes a CPython loop late, and what is done about each:
 * the garbage collector: a collection of the older generations can take milliseconds at any
   allocation. ``GcOutOfTheLoop`` freezes what start-up built (``gc.freeze``: never scanned
   again), turns automatic collection off and collects the young generation by hand, between
-  periods, when the loop has the slack for it;
+  periods, when the loop has the slack for it (lockstep only freezes: ``freeze_start_up``);
 * other processes: with ``--rt-priority N`` the loop asks for SCHED_FIFO priority N and locks
   its memory (mlockall), where the system permits (root, or CAP_SYS_NICE / RLIMIT_RTPRIO);
   where not, it says so and runs at normal priority. Not the default: a FIFO loop that spins
@@ -49,14 +49,23 @@ def wait_until(deadline: float, clock: Callable[[], float] = time.monotonic,
             sleep(min(remaining - SPIN_BEFORE_S, longest_sleep_s))
 
 
+def freeze_start_up() -> None:
+    """What start-up built (the modules, the dialect's tables, the vehicle, the allocator's matrices) is
+    never scanned again: a collection of the older generations then walks only what the loop made since.
+    Lockstep keeps the automatic collections (there is no slack to schedule them by hand, and a long run
+    must still free its cycles); measured by perf on a --speed max hover, the collector's share of the
+    autopilot's CPU went from 1.1 to 0.02 %, of the simulator's from 0.42 to 0.06 %."""
+    gc.collect()
+    gc.freeze()
+
+
 class GcOutOfTheLoop:
     """Garbage collection only between periods, and only when there is time for it."""
 
     def __init__(self) -> None:
         self.collections = 0
         self.was_enabled = gc.isenabled()
-        gc.collect()
-        gc.freeze()  # what start-up built is never scanned again
+        freeze_start_up()
         gc.disable()
 
     def between_periods(self, slack_s: float) -> None:

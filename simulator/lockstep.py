@@ -29,7 +29,7 @@ from typing import Any
 
 from mavlink_dialect import mavlink
 from mavlink_dialect.period_costs import PeriodCosts
-from mavlink_dialect.realtime import GcOutOfTheLoop, wait_until
+from mavlink_dialect.realtime import GcOutOfTheLoop, freeze_start_up, wait_until
 from simulator import messages
 from simulator.faults import apply_fault
 from simulator.sim_link import SimLink
@@ -244,6 +244,7 @@ class SimLoop:
     def _run_lockstep(self) -> None:
         if self.speed is None:
             self.link.spin(SPIN_S)
+        freeze_start_up()  # the collections then walk only what the loop makes (mavlink_dialect/realtime.py)
         while not self._done():
             if not self.link.connected:
                 if not self._await_peer():
