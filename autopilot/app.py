@@ -86,7 +86,8 @@ class Autopilot:
         self.last_gps: Any = None  # the simulator's HIL_GPS: GPS_RAW_INT (gcs/gps_telemetry.py)
         self.mission = MissionService(self)  # missions, RTL, orbit, reposition
         self.fence = Geofence(self)  # the uploaded geofence and its breach action (mission/fence.py)
-        self.terminated = False  # flight termination (gcs/commands.py terminate): no arming until a restart
+        self.terminated = False  # flight termination (gcs/commands.py terminate): no arming until a reboot
+        self.reboot_requested = False  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN accepted: the runner reboots (reboot.py)
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
         self.telemetry = TelemetryScheduler()
         self.counters: Counter[str] = Counter()

@@ -38,6 +38,7 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -49,6 +50,7 @@ from autopilot.gcs.telemetry import STREAMS
 from autopilot.gcs.tick_hooks import TICK_HOOKS
 from autopilot.output_map import DISARMED_CHANNELS
 from autopilot.params import default_overlay_path
+from autopilot.reboot import rebooted
 from autopilot.sim_client import CLOSED, RESET, SimClient, SimLinkError, SimLinkLost
 from autopilot.timing import LOCKSTEP_FLOOR_S, REALTIME_FLOOR_S, SIM_LOSS_GRACE_S, DeadlineStats
 from autopilot.transports.base import Transport, Unreachable
@@ -172,8 +174,10 @@ def planned_end(ap: Autopilot, lost: SimLinkLost, sim_duration_s: float | None, 
 
 
 class Runner:
-    def __init__(self, ap: Autopilot, sim: SimClient, quiet: bool, silence_floor_s: float | None = None) -> None:
+    def __init__(self, ap: Autopilot, sim: SimClient, quiet: bool, silence_floor_s: float | None = None,
+                 rebuild: Callable[[], Autopilot] | None = None) -> None:
         self.ap, self.sim, self.quiet = ap, sim, quiet
+        self.rebuild = rebuild  # a new Autopilot as the first was built: what a reboot starts (autopilot/reboot.py)
         self.silence_floor_s = silence_floor_s
         self.stop = False
         self.ticks = 0
@@ -213,6 +217,7 @@ class Runner:
                     self._answer(stamp, lockstep=True)  # the simulator integrates while we serve
                     costs.lap("answer")
                     self.ap.serve(stamp)
+                    self._reboot_if_asked()
                     costs.lap("services")
                     costs.period_done()
                     self.ticks += 1
@@ -244,6 +249,7 @@ class Runner:
                 self.ap.control(now_us)
                 self._answer(now_us, lockstep=False)  # the simulator's next period gets it soonest
                 self.ap.serve(now_us)
+                self._reboot_if_asked()
                 self.ticks += 1
                 late = time.monotonic() - deadline
                 if late > period:  # overran into the next period: skip ahead
@@ -255,6 +261,23 @@ class Runner:
             stats.gc_collections = gc_guard.collections
             gc_guard.close()
         return stats
+
+    def _reboot_if_asked(self) -> None:
+        """Between two periods, after the answer to the reboot command has left (autopilot/reboot.py)."""
+        old = self.ap
+        if not old.reboot_requested:
+            return
+        old.reboot_requested = False
+        if self.rebuild is None:
+            old.gcs.statustext(ml.MAV_SEVERITY_ERROR, "reboot failed: this autopilot was not started by tri-autopilot")
+            return
+        try:
+            self.ap = rebooted(old, self.rebuild)
+        except ValueError as e:  # the parameter overlay edited since the start, say: the old autopilot flies on
+            old.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"reboot failed: {e}")
+            return
+        if not self.quiet:
+            print(f"tri-autopilot: rebooted at t={old.t:.2f} s", file=sys.stderr, flush=True)
 
     # --- simulator link lost: a failsafe ---------------------------------------------------
 
@@ -355,18 +378,23 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
     tlog = open(args.tlog, "wb") if args.tlog else None  # noqa: SIM115 (closed by GcsLink.close)
     gcs = GcsLink(transports, tlog, signing, sysid=args.sysid)
     ndob: Any = None if args.ndob == "airframe" else args.ndob == "on"
+    params_file = Path(args.params_file) if args.params_file else default_overlay_path(airframe.source)
+
+    def build() -> Autopilot:
+        """The autopilot of these arguments: at the start, and again at each reboot (autopilot/reboot.py)."""
+        new = Autopilot(airframe, gcs, seed=args.seed, home=tuple(args.home), observer_enabled=ndob,
+                        controller_name=args.controller, params_file=params_file, estimator_name=args.estimator)
+        if args.reproducible:
+            new.reproducible = True
+            new.commander.failsafes.wall_clock = lambda: new.t  # the ground station's clock is vehicle time
+        return new
+
     try:
-        params_file = Path(args.params_file) if args.params_file else default_overlay_path(airframe.source)
-        ap = Autopilot(airframe, gcs, seed=args.seed, home=tuple(args.home), observer_enabled=ndob,
-                       controller_name=args.controller, params_file=params_file,
-                       estimator_name=args.estimator)
+        ap = build()
     except ValueError as e:  # an unknown stage name or a bad gain in the airframe file
         print(f"tri-autopilot: {e}", file=sys.stderr)
         gcs.close()
         return EXIT_BAD_CONFIG
-    if args.reproducible:
-        ap.reproducible = True
-        ap.commander.failsafes.wall_clock = lambda: ap.t  # the ground station's clock is vehicle time
     for t in transports:
         if isinstance(t, UdpTransport):
             print(f"tri-autopilot: mavlink {t.name} on udp port {t.local_port}", flush=True)
@@ -381,14 +409,14 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
                              dropped=lambda: sum(getattr(t, "dropped", 0) for t in dropped))
         TICK_HOOKS.append(bus_state)
     try:
-        return _fly(args, airframe, ap, gcs, buses, runners, params_file)
+        return _fly(args, airframe, ap, gcs, buses, runners, params_file, build)
     finally:
         if bus_state is not None:
             TICK_HOOKS.remove(bus_state)
 
 
 def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, buses: Buses | None,
-         runners: list[Runner], params_file: Path) -> int:
+         runners: list[Runner], params_file: Path, build: Callable[[], Autopilot]) -> int:
     try:
         sim = SimClient(sim_transport(args.sim, args.sysid, buses))
     except Unreachable as e:
@@ -398,7 +426,7 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
     except BaseException:
         gcs.close()
         raise
-    runner = Runner(ap, sim, args.quiet, args.sim_timeout)
+    runner = Runner(ap, sim, args.quiet, args.sim_timeout, rebuild=build)
     runners.append(runner)
     if not args.quiet:
         print(f"tri-autopilot: {airframe.name}, {'real time' if args.realtime else 'lockstep'}, "
@@ -415,6 +443,7 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
         else:
             runner.run_lockstep()
     except SimLinkError as e:
+        ap = runner.ap  # (a reboot replaced it)
         lost = e if isinstance(e, SimLinkLost) else SimLinkLost(CLOSED, str(e))
         if runner.stop:  # asked to stop, and the simulator went first (Ctrl-C reaches both)
             print(f"tri-autopilot: simulator link ended while stopping: {lost.reason}", file=sys.stderr)
@@ -426,6 +455,7 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
     finally:
         sim.close()
         gcs.close()
+    ap = runner.ap
     wd = sim.watchdog
     link = f"lost ({runner.lost.cause})" if runner.lost is not None else "ok"
     summary = (f"tri-autopilot: stopped after {runner.ticks} ticks, t={ap.t:.2f} s, "

@@ -111,6 +111,11 @@ def test_mavproxy_params_modes_arm_takeoff_and_position(tmp_path, airframe):
                           "landing")
             # landed where it was, on the EKF's estimate (a 0.5 m GPS: it wanders about 8 cm)
             assert math.dist(gs.position()[:2], target[:2]) < 0.25
+            mp.sendline("reboot")  # was UNSUPPORTED; the parameter set above survives it (autopilot/reboot.py)
+            mp.expect("PREFLIGHT_REBOOT_SHUTDOWN: ACCEPTED")
+            mp.expect("autopilot rebooted")
+            mp.sendline("param fetch MPC_LAND_SPEED")
+            mp.expect(r"MPC_LAND_SPEED = 0\.6")
             assert sil.alive()
         finally:
             mp.terminate(force=True)

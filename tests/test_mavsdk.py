@@ -233,7 +233,8 @@ def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches
     """MAVSDK's geofence plugin (it was refused: "mission type 1 unsupported"): a 6 m square inclusion and a
     circle exclusion uploaded, downloaded back; goto_location 8 m north refused; offboard north through it holds
     at the fence (PX4's default GF_ACTION, hold); clear_geofence takes the geofence out of SYS_STATUS and the
-    goto is flown. Then log_files' empty list and action.terminate."""
+    goto is flown. Then log_files' empty list, action.terminate, and action.reboot, after which arming is refused
+    for the vehicle lying on its side, no longer for the termination."""
     with mavsdk_flight(airframe, 24, Telemetry, Action, gf.Geofence, LogFiles, Offboard) as (sil, gs, plugins):
         tel, action, fence, logs, offboard = plugins
         gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
@@ -280,5 +281,23 @@ def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches
         action.terminate()  # MAV_CMD_DO_FLIGHTTERMINATION (it was UNSUPPORTED): motors off where it is
         gs.wait_until(lambda: not gs.armed and gs.position()[2] > -0.3, 10.0, "the fall after the termination")
         with pytest.raises(ActionError):
-            action.arm()  # latched until a restart, as PX4's
+            action.arm()  # latched until a reboot, as PX4's
+        action.reboot()  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (it was UNSUPPORTED): the latch goes with it
+        gs.wait_until(lambda: any("autopilot rebooted" in s for s in gs.statustexts), 3.0, "the reboot")
+        reasons: list[str] = []
+
+        def arm_refused_for_the_tilt() -> bool:  # the estimator starts again first: "aligning", "settling"
+            gs.statustexts.clear()
+            with pytest.raises(ActionError):
+                action.arm()
+            gs.wait_until(lambda: any("arming refused" in s for s in gs.statustexts), 2.0, "the refusal's reason")
+            reasons.extend(s for s in gs.statustexts if "arming refused" in s)
+            if "tilted" in reasons[-1]:
+                return True
+            gs.wait_sim_time(0.5)
+            return False
+
+        # the vehicle fell on its side: refused for that now, never again for the termination
+        gs.wait_until(arm_refused_for_the_tilt, 30.0, "arming refused for the tilt")
+        assert not any("terminated" in s for s in reasons), reasons
         assert sil.alive()

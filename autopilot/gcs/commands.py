@@ -40,7 +40,7 @@ def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
     # param2 compared as a float: MAVSDK's plain arm and disarm send it as NaN ("not forced"), which int() refused
     if p[0] == 1.0:
         if ap.terminated and not ap.commander.status.armed:
-            return DENIED, "arming refused: the flight was terminated (restart the autopilot)"
+            return DENIED, "arming refused: the flight was terminated (reboot the autopilot)"
         force = p[1] in (FORCE_DISARM_MAGIC, FORCE_ARM_MAGIC)
         if not force and not ap.commander.status.armed and ap.manual.throttle_up(ap):
             # ArduCopter's "Throttle too high": armed, the vehicle would leave the ground at once
@@ -56,9 +56,9 @@ def arm_disarm(ap: Autopilot, p: Params) -> tuple[int, str]:
 
 def terminate(ap: Autopilot, why: str) -> None:
     """Flight termination, as PX4's: the motors stop wherever the vehicle is, and it stays disarmed until the
-    autopilot restarts (PX4 needs a reboot; here that is a new tri-sil)."""
+    autopilot reboots (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, autopilot/reboot.py, or a new tri-sil)."""
     ap.terminated = True
-    ap.commander.emergency_disarm(ml.MAV_SEVERITY_CRITICAL, f"{why}: flight terminated, motors off (restart to arm)")
+    ap.commander.emergency_disarm(ml.MAV_SEVERITY_CRITICAL, f"{why}: flight terminated, motors off (reboot to arm)")
 
 
 @command(ml.MAV_CMD_DO_FLIGHTTERMINATION)

@@ -2,6 +2,7 @@
 are registered (as autopilot/stages.py does for the stage registries). A new service is a new
 module plus a line here; the loop never changes."""
 
+from autopilot import reboot  # noqa: F401
 from autopilot.gcs import (  # noqa: F401
     estimator_telemetry,
     ftp,
