@@ -34,6 +34,7 @@ exit codes:
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import signal
 import sys
@@ -58,7 +59,13 @@ from autopilot.transports.endpoints import check_gcs_endpoint, check_sim_endpoin
 from autopilot.transports.udp import UdpTransport
 from mavlink_dialect import mavlink as ml
 from mavlink_dialect.period_costs import PeriodCosts
-from mavlink_dialect.realtime import GcOutOfTheLoop, freeze_start_up, request_realtime_priority, wait_until
+from mavlink_dialect.realtime import (
+    GcOutOfTheLoop,
+    freeze_start_up,
+    refreeze,
+    request_realtime_priority,
+    wait_until,
+)
 
 if TYPE_CHECKING:
     from mavlink_dialect.zenoh_bus import Buses
@@ -197,6 +204,12 @@ class Runner:
     def run_lockstep(self) -> None:
         self.sim.watch(self.ap.dt, lockstep=True, floor_s=self.silence_floor_s)
         freeze_start_up()  # the collections then walk only what the loop makes (mavlink_dialect/realtime.py)
+        try:
+            self._lockstep_periods()
+        finally:
+            gc.unfreeze()
+
+    def _lockstep_periods(self) -> None:
         costs = self.costs
         self.sim.costs = costs
         costs.restart()
@@ -268,16 +281,21 @@ class Runner:
         if not old.reboot_requested:
             return
         old.reboot_requested = False
+        if old.commander.status.armed:  # armed by a command after the reboot's, in the same period
+            old.gcs.statustext(ml.MAV_SEVERITY_WARNING, "reboot cancelled: armed since it was asked")
+            return
         if self.rebuild is None:
             old.gcs.statustext(ml.MAV_SEVERITY_ERROR, "reboot failed: this autopilot was not started by tri-autopilot")
             return
         try:
             self.ap = rebooted(old, self.rebuild)
-        except ValueError as e:  # the parameter overlay edited since the start, say: the old autopilot flies on
-            old.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"reboot failed: {e}")
+        except Exception as e:  # noqa: BLE001  (the loop never dies of a command: the old autopilot flies on)
+            old.gcs.statustext(ml.MAV_SEVERITY_ERROR, f"reboot failed: {type(e).__name__}: {e}")
             return
+        del old
+        refreeze()  # the old autopilot's objects were frozen at start-up: only this frees them
         if not self.quiet:
-            print(f"tri-autopilot: rebooted at t={old.t:.2f} s", file=sys.stderr, flush=True)
+            print(f"tri-autopilot: rebooted at t={self.ap.t:.2f} s", file=sys.stderr, flush=True)
 
     # --- simulator link lost: a failsafe ---------------------------------------------------
 
@@ -390,7 +408,7 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
         return new
 
     try:
-        ap = build()
+        built = [build()]  # (in a list that _fly empties: a reboot's old autopilot must have no other holder)
     except ValueError as e:  # an unknown stage name or a bad gain in the airframe file
         print(f"tri-autopilot: {e}", file=sys.stderr)
         gcs.close()
@@ -409,14 +427,15 @@ def _run(args: argparse.Namespace, airframe: Any, signing: LinkSigning, buses: B
                              dropped=lambda: sum(getattr(t, "dropped", 0) for t in dropped))
         TICK_HOOKS.append(bus_state)
     try:
-        return _fly(args, airframe, ap, gcs, buses, runners, params_file, build)
+        return _fly(args, airframe, built, gcs, buses, runners, params_file, build)
     finally:
         if bus_state is not None:
             TICK_HOOKS.remove(bus_state)
 
 
-def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, buses: Buses | None,
+def _fly(args: argparse.Namespace, airframe: Any, built: list[Autopilot], gcs: GcsLink, buses: Buses | None,
          runners: list[Runner], params_file: Path, build: Callable[[], Autopilot]) -> int:
+    ap = built.pop()
     try:
         sim = SimClient(sim_transport(args.sim, args.sysid, buses))
     except Unreachable as e:
@@ -433,6 +452,7 @@ def _fly(args: argparse.Namespace, airframe: Any, ap: Autopilot, gcs: GcsLink, b
               f"loop {ap.loop_rate_hz:.0f} Hz, sim {args.sim}, sysid {args.sysid}", flush=True)
         print(f"tri-autopilot: parameters {params_file} ({len(ap.params.store.changed())} differ from the airframe), "
               f"signing {'on' if gcs.signing.enabled else 'off'}", flush=True)
+    del ap  # the runner's from here on: a reboot replaces it (autopilot/reboot.py)
     rc = EXIT_STOPPED
     try:
         if args.realtime:

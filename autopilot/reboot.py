@@ -7,7 +7,10 @@ param1 (the autopilot's part; params 2-4 address an onboard computer, a camera, 
   periods, after the answer has left;
 * 0: nothing for the autopilot (ACCEPTED, as the spec says);
 * 2, shutdown, and 3, reboot into the bootloader: UNSUPPORTED, with the reason (a SIL autopilot has no power
-  to cut and no bootloader: stop tri-sil instead).
+  to cut and no bootloader: stop tri-sil instead); so are 4 and 5 (power on, mass storage).
+
+An arm accepted after the reboot in the same period cancels it (announced): a reboot never disarms. A station
+that did not get the ACK and asks again reboots the new autopilot again, as a real one would.
 
 What a reboot keeps is what PX4 and ArduPilot keep in flash: the parameters (the overlay file, written at
 every PARAM_SET, which the new autopilot reads as one started by tri-sil does), the mission and the geofence
@@ -16,7 +19,8 @@ ArduPilot's restarts after a reboot). Everything else starts
 again as at power-on, from a new Autopilot built as the first was: the estimator (it settles on GPS again
 before arming is allowed), controllers, navigator, commander (disarmed, its start-up mode), failsafes, the
 actuator-health monitor, and a flight termination, the reason PX4 asks for a reboot. The simulator is not
-rebooted: the vehicle stays where it stands and its clock goes on.
+rebooted: the vehicle stays where it stands and its clock goes on. Building the new autopilot takes 3-7 ms
+(this machine): in --realtime one or two periods, on the controls the simulator holds (disarmed: motors off).
 
 What the ground stations told the link is theirs, not the vehicle's, and is kept: the mode numbers each
 station speaks (autopilot/gcs/mode_style.py; DroneKit asks for its streams once, on connecting, and would
@@ -37,6 +41,7 @@ if TYPE_CHECKING:
     from autopilot.app import Autopilot
 
 KEEP_AUTOPILOT, REBOOT_AUTOPILOT, SHUTDOWN_AUTOPILOT, REBOOT_TO_BOOTLOADER = 0.0, 1.0, 2.0, 3.0
+OTHER_ACTIONS = (4.0, 5.0)  # REBOOT_SHUTDOWN_ACTION's POWER_ON and REBOOT_TO_MASS_STORAGE
 
 
 @command(ml.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN)
@@ -48,8 +53,10 @@ def preflight_reboot_shutdown(ap: Autopilot, p: Params) -> tuple[int, str]:
         return UNSUPPORTED, "shutdown refused: a SIL autopilot has no power to cut (stop tri-sil instead)"
     if what == REBOOT_TO_BOOTLOADER:
         return UNSUPPORTED, "reboot to bootloader refused: there is no bootloader in the SIL"
+    if what in OTHER_ACTIONS:
+        return UNSUPPORTED, f"reboot action {what:g} refused: only 1 (reboot) is emulated"
     if what != REBOOT_AUTOPILOT:
-        return DENIED, f"reboot refused: param1 must be 0-3, got {what}"
+        return DENIED, f"reboot refused: param1 must be 0-5, got {what}"
     if ap.commander.status.armed:
         return DENIED, "reboot refused: disarm first"
     ap.reboot_requested = True
@@ -64,6 +71,7 @@ def rebooted(old: Autopilot, build: Callable[[], Autopilot]) -> Autopilot:
     new.fence.store.replace(old.fence.store.items, old.fence.store.steps)
     new.mode_styles = old.mode_styles
     new.telemetry = old.telemetry
-    new.gcs.statustext(ml.MAV_SEVERITY_INFO, f"autopilot rebooted ({new.airframe.name}): "
-                       f"{len(new.mission.store)} mission items, {len(new.fence.store)} geofence items kept")
+    new.sim_outbox.extend(old.sim_outbox)  # (queued in the reboot's period, after that period's answer left)
+    # (within one STATUSTEXT's 50 characters: a longer one goes as chunks that pymavlink scripts print apart)
+    new.gcs.statustext(ml.MAV_SEVERITY_INFO, f"autopilot rebooted: {len(new.mission.store)} mission items kept")
     return new

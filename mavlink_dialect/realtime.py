@@ -59,6 +59,15 @@ def freeze_start_up() -> None:
     gc.freeze()
 
 
+def refreeze() -> None:
+    """After the loop replaced what start-up built (a reboot: autopilot/reboot.py): the old objects are frozen,
+    and hold cycles, so no collection could free them; unfrozen, collected, and the new ones frozen instead.
+    A full collection: milliseconds, taken where the loop has stopped for a reboot anyway."""
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
+
+
 class GcOutOfTheLoop:
     """Garbage collection only between periods, and only when there is time for it."""
 

@@ -22,6 +22,7 @@ deadline; more than ``REANCHOR_S`` behind, the schedule is re-anchored rather th
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -245,6 +246,12 @@ class SimLoop:
         if self.speed is None:
             self.link.spin(SPIN_S)
         freeze_start_up()  # the collections then walk only what the loop makes (mavlink_dialect/realtime.py)
+        try:
+            self._lockstep_periods()
+        finally:
+            gc.unfreeze()  # (a loop run in a longer-lived process, as the tests run it, leaves nothing frozen)
+
+    def _lockstep_periods(self) -> None:
         while not self._done():
             if not self.link.connected:
                 if not self._await_peer():

@@ -5,7 +5,9 @@ reboot between two periods, with the parameters, mission and geofence kept and e
 
 from __future__ import annotations
 
+import gc
 import math
+import weakref
 
 import pytest
 from airframe_sets import ALL_AIRFRAMES, HOVER_AIRFRAMES
@@ -13,6 +15,7 @@ from test_gcs_services import Bench, ack_result, of
 
 from autopilot.app import Autopilot
 from autopilot.gcs.link import GcsLink
+from autopilot.main import Runner
 from autopilot.mission.fence import parse_fence_item
 from autopilot.mission.items import WireItem
 from autopilot.reboot import rebooted
@@ -79,13 +82,55 @@ def test_a_reboot_keeps_the_flash_and_the_stations_and_starts_the_rest_again(tmp
     def build() -> Autopilot:
         return Autopilot(old.airframe, GcsLink([b.t]), params_file=params_file, estimator_name="ground_truth")
 
+    old.sim_outbox.append(ml.MAVLink_tri_sim_fault_message(1, 1, 0, 0, 0.0, 0))  # queued in the reboot's period
     new = rebooted(old, build)
-    assert new is not old and not new.terminated and not new.commander.status.armed
+    assert new.sim_outbox == old.sim_outbox and not new.commander.status.armed
     assert new.params.store.value("MIS_TAKEOFF_ALT") == pytest.approx(4.5)
     assert new.mission.store.items == mission and new.mission.store.current == 0 and not new.mission.store.started
     assert new.fence.store.items == fence and new.fence.present
     assert new.mode_styles.speaks_ardupilot(probe) and new.telemetry is old.telemetry
-    assert new.estimator is not old.estimator and new.commander is not old.commander
+
+
+def test_the_runner_reboots_between_periods_frees_the_old_autopilot_and_never_disarms():
+    """tri-autopilot's loop (Runner) does the reboot after the period that accepted it: an arm accepted later in
+    that period cancels it; otherwise a new autopilot flies on, a terminated flight arms again, and the old one is
+    freed (it was frozen with start-up's objects: only refreeze lets it go)."""
+    b = Bench()
+    b.tick(10)
+    airframe = b.ap.airframe
+
+    def build() -> Autopilot:
+        return Autopilot(airframe, GcsLink([b.t]), estimator_name="ground_truth")
+
+    runner = Runner(b.ap, None, quiet=True, rebuild=build)  # type: ignore[arg-type]  (no simulator: ticked by hand)
+    gc.freeze()  # as the loop froze start-up's objects
+    try:
+        b.send(ml.MAVLink_command_long_message(1, 1, REBOOT, 0, 1, 0, 0, 0, 0, 0, 0))
+        b.send(ml.MAVLink_command_long_message(1, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0))
+        msgs = b.tick()
+        assert [a.result for a in of(msgs, "COMMAND_ACK")] == [ml.MAV_RESULT_ACCEPTED] * 2
+        runner._reboot_if_asked()
+        assert runner.ap is b.ap and b.ap.commander.status.armed and not b.ap.reboot_requested
+        assert any("reboot cancelled" in m.text for m in of(b.tick(), "STATUSTEXT"))
+
+        assert ack_result(b.command(ARM, 0), ARM) == ml.MAV_RESULT_ACCEPTED
+        assert ack_result(b.command(ml.MAV_CMD_DO_FLIGHTTERMINATION, 1), ml.MAV_CMD_DO_FLIGHTTERMINATION) == \
+            ml.MAV_RESULT_ACCEPTED
+        assert ack_result(b.command(ARM, 1), ARM) == ml.MAV_RESULT_DENIED  # terminated
+        assert ack_result(b.command(REBOOT, 1), REBOOT) == ml.MAV_RESULT_ACCEPTED
+        # (a compiled Autopilot takes no weak reference: its counters, a Counter only it holds, stand for it)
+        old = weakref.ref(b.ap.counters)
+        b.ap = None  # type: ignore[assignment]  (the runner holds it alone, as tri-autopilot's loop does)
+        runner._reboot_if_asked()
+        assert old() is None  # freed
+        b.ap = runner.ap
+        gear = airframe.vehicle.gear_height_m
+        b.ap.on_sim_message(ml.MAVLink_tri_local_truth_message(0, 0.0, 0.0, -gear, 0.0, 0.0, 0.0, 1,
+                                                               [1.0, 0.0, 0.0, 0.0]))
+        b.tick(10)
+        assert ack_result(b.command(ARM, 1), ARM) == ml.MAV_RESULT_ACCEPTED  # the termination went with it
+    finally:
+        gc.unfreeze()
 
 
 def wire(item: PlanItem, seq: int) -> WireItem:

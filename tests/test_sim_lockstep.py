@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from typing import Any
 
 import pytest
@@ -95,6 +96,8 @@ def test_speed_max_does_not_sleep() -> None:
     loop.run()
     assert loop.stats.periods == 50
     assert {wall for wall, _ in peer.sent} == {peer.sent[0][0]}
+    # the loop froze start-up's objects while it ran (mavlink_dialect/realtime.py), and nothing after it
+    assert gc.get_freeze_count() == 0
 
 
 def test_hover_command_lifts_off() -> None:

@@ -22,7 +22,7 @@ descending to that first if above), whatever GF_ACTION or DO_FENCE_ENABLE say: t
 Checked at 5 Hz (PX4's navigator's rate), on a valid estimate only (the estimator's GPS-loss failsafe flies
 its dead reckoning). A breach (armed and flying) is announced (CRITICAL, with what was crossed) and acted on
 once by GF_ACTION, PX4's numbers: 0 none, 1 warning only, 2 hold (default, as PX4; where the airframe cannot
-hover it circles), 3 return, 4 terminate (motors off until a restart, as PX4's flight termination), 5 land. A
+hover it circles), 3 return, 4 terminate (motors off until a reboot, as PX4's flight termination), 5 land. A
 stronger action already flying goes on (a landing always; a return for hold and land; a hold for hold). The
 breach stays latched until the vehicle has been inside for REARM_S: then "back inside" is announced and a new
 breach acts again (no flapping at the edge). A hold (GF_ACTION 2, or one already flying: a pilot's LOITER on the
