@@ -34,6 +34,7 @@ from autopilot.guidance.navigator import Navigator
 from autopilot.health import HealthMonitor
 from autopilot.mission.fence import Geofence
 from autopilot.mission.legs import Speeds, fly_to
+from autopilot.mission.rally import RallyPoints
 from autopilot.mission.service import MissionService
 from autopilot.modes import FlightMode
 from autopilot.output_map import DISARMED_CHANNELS, OutputMap
@@ -89,6 +90,7 @@ class Autopilot:
         self.terminated = False  # flight termination (gcs/commands.py terminate): no arming until a reboot
         self.reboot_requested = False  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN accepted: the runner reboots (reboot.py)
         self.circles = make_circle_motion(airframe, self.commander, self._notify)  # None: it can hover
+        self.rally = RallyPoints(self)  # where a return lands (mission/rally.py): after the mission and circles
         self.telemetry = TelemetryScheduler()
         self.counters: Counter[str] = Counter()
         self.last_reject_notice_t = -1e9

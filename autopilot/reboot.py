@@ -13,8 +13,8 @@ An arm accepted after the reboot in the same period cancels it (announced): a re
 that did not get the ACK and asks again reboots the new autopilot again, as a real one would.
 
 What a reboot keeps is what PX4 and ArduPilot keep in flash: the parameters (the overlay file, written at
-every PARAM_SET, which the new autopilot reads as one started by tri-sil does), the mission and the geofence
-(PX4's dataman, ArduPilot's storage: carried over; the mission from its first item, not started, as
+every PARAM_SET, which the new autopilot reads as one started by tri-sil does), the mission, the geofence and
+the rally points (PX4's dataman, ArduPilot's storage: carried over; the mission from its first item, not started, as
 ArduPilot's restarts after a reboot). Everything else starts
 again as at power-on, from a new Autopilot built as the first was: the estimator (it settles on GPS again
 before arming is allowed), controllers, navigator, commander (disarmed, its start-up mode), failsafes, the
@@ -60,7 +60,7 @@ def preflight_reboot_shutdown(ap: Autopilot, p: Params) -> tuple[int, str]:
     if ap.commander.status.armed:
         return DENIED, "reboot refused: disarm first"
     ap.reboot_requested = True
-    ap.gcs.statustext(ml.MAV_SEVERITY_NOTICE, "rebooting: parameters, mission and geofence kept")
+    ap.gcs.statustext(ml.MAV_SEVERITY_NOTICE, "rebooting: parameters, mission and fences kept")
     return ACCEPTED, ""
 
 
@@ -69,6 +69,7 @@ def rebooted(old: Autopilot, build: Callable[[], Autopilot]) -> Autopilot:
     new = build()
     new.mission.store.replace(old.mission.store.items, old.mission.store.steps)
     new.fence.store.replace(old.fence.store.items, old.fence.store.steps)
+    new.rally.store.replace(old.rally.store.items, old.rally.store.steps)
     new.mode_styles = old.mode_styles
     new.telemetry = old.telemetry
     new.sim_outbox.extend(old.sim_outbox)  # (queued in the reboot's period, after that period's answer left)

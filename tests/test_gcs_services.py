@@ -168,14 +168,14 @@ def test_request_message_answers_after_the_ack():
     must = (ml.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | ml.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
             | ml.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | ml.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
             | ml.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
-    never = (ml.MAV_PROTOCOL_CAPABILITY_FTP
-             | ml.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    never = (ml.MAV_PROTOCOL_CAPABILITY_FTP | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
              | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT)
     assert av.capabilities & must == must and not av.capabilities & never
     assert av.flight_sw_version >> 8 != 0 and av.uid != 0
     missions = all(m in HANDLERS for m in ("MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_ITEM_INT"))
     assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT) == missions
     assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE) == missions  # (mission/fence.py)
+    assert bool(av.capabilities & ml.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY) == missions  # (mission/rally.py)
 
 
 def test_version_encoding():

@@ -209,10 +209,14 @@ def test_fence_protocol_upload_download_clear_and_refusals():
     msgs = b.tick()
     assert of(msgs, "MISSION_ACK")[0].type == ml.MAV_MISSION_DENIED and "under way" in texts(msgs)
     b.ap.mission.protocol.upload = None
-    # rally points stay unsupported
+    # nor a rally upload while the fence's is under way
+    b.send(ml.MAVLink_mission_count_message(1, 1, 4, FENCE))
+    b.tick()
     b.send(ml.MAVLink_mission_count_message(1, 1, 1, ml.MAV_MISSION_TYPE_RALLY))
-    assert of(b.tick(), "MISSION_ACK")[0].type == ml.MAV_MISSION_UNSUPPORTED
-    # clear ALL: mission and fence, one answer
+    msgs = b.tick()
+    assert of(msgs, "MISSION_ACK")[0].type == ml.MAV_MISSION_DENIED and "under way" in texts(msgs)
+    b.ap.fence.protocol.upload = None
+    # clear ALL: mission, fence and rally points, one answer
     b.send(ml.MAVLink_mission_clear_all_message(1, 1, ml.MAV_MISSION_TYPE_ALL))
     acks = of(b.tick(), "MISSION_ACK")
     assert len(acks) == 1 and acks[0].type == ml.MAV_MISSION_ACCEPTED

@@ -1,7 +1,7 @@
 """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (autopilot/reboot.py): QGC's "Reboot Vehicle", MAVProxy's `reboot`, MAVSDK's
 action.reboot() were answered UNSUPPORTED, and a terminated flight could only be cleared by a new tri-sil.
 In process: the command's answers and what a reboot keeps; in SIL (real processes and UDP, every airframe): the
-reboot between two periods, with the parameters, mission and geofence kept and everything else started again."""
+reboot between two periods, with the parameters, mission and fences kept and everything else started again."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from autopilot.gcs.link import GcsLink
 from autopilot.main import Runner
 from autopilot.mission.fence import parse_fence_item
 from autopilot.mission.items import WireItem
+from autopilot.mission.rally import parse_rally_item
 from autopilot.reboot import rebooted
 from gcs_tools import mission_client
 from gcs_tools.mission_file import PlanItem
@@ -59,8 +60,8 @@ def test_reboot_answers_and_refusals():
 
 def test_a_reboot_keeps_the_flash_and_the_stations_and_starts_the_rest_again(tmp_path):
     """What PX4 and ArduPilot keep in flash is kept (the parameters through their file, the mission, the
-    geofence); what the stations told the link is kept (their mode numbers, their stream rates); the rest is a
-    new autopilot: a terminated flight may arm again."""
+    geofence, the rally points); what the stations told the link is kept (their mode numbers, their stream
+    rates); the rest is a new autopilot."""
     params_file = tmp_path / "params.yaml"
     b = Bench(params_file=params_file)
     b.tick(10)
@@ -72,6 +73,9 @@ def test_a_reboot_keeps_the_flash_and_the_stations_and_starts_the_rest_again(tmp
     assert old.mission.store.current == 1 and old.mission.store.started
     fence = [wire(item, seq) for seq, item in enumerate(FENCE)]
     old.fence.store.replace(fence, [parse_fence_item(w, old.home) for w in fence])
+    rally = [WireItem(0, ml.MAV_FRAME_GLOBAL, ml.MAV_CMD_NAV_RALLY_POINT, 1, (0.0, 0.0, 0.0, 0.0), HOME[0] + 1e-5,
+                      HOME[1], 10.0)]
+    old.rally.store.replace(rally, [parse_rally_item(w, old.home) for w in rally])
     b.send(ml.MAVLink_request_data_stream_message(1, 1, ml.MAV_DATA_STREAM_ALL, 4, 1))  # MAVProxy, DroneKit
     b.tick()
     old.telemetry.set_interval("ATTITUDE", 500_000)
@@ -88,6 +92,7 @@ def test_a_reboot_keeps_the_flash_and_the_stations_and_starts_the_rest_again(tmp
     assert new.params.store.value("MIS_TAKEOFF_ALT") == pytest.approx(4.5)
     assert new.mission.store.items == mission and new.mission.store.current == 0 and not new.mission.store.started
     assert new.fence.store.items == fence and new.fence.present
+    assert new.rally.store.items == rally and new.rally.store.steps == old.rally.store.steps
     assert new.mode_styles.speaks_ardupilot(probe) and new.telemetry is old.telemetry
 
 

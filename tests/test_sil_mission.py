@@ -132,12 +132,13 @@ def test_mission_protocol_upload_download_clear_and_refusals(tmp_path, airframe)
         gs.wait_until(lambda: gs.latest["MISSION_CURRENT"].seq == 1, 5.0, "MISSION_CURRENT seq 1")
         assert gs.command(ml.MAV_CMD_DO_SET_MISSION_CURRENT, 7) == ml.MAV_RESULT_DENIED
 
-        # fence and rally: empty on download, unsupported on upload
+        # fence and rally points: empty on download; another type unsupported on upload
         inbox = MissionInbox(gs)
-        gs.conn.mav.mission_request_list_send(1, 1, ml.MAV_MISSION_TYPE_FENCE)
-        expect(inbox, "MISSION_COUNT", count=0, mission_type=ml.MAV_MISSION_TYPE_FENCE)
-        gs.conn.mav.mission_count_send(1, 1, 2, ml.MAV_MISSION_TYPE_RALLY)
-        expect(inbox, "MISSION_ACK", type=ml.MAV_MISSION_UNSUPPORTED, mission_type=ml.MAV_MISSION_TYPE_RALLY)
+        for kind in (ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_RALLY):
+            gs.conn.mav.mission_request_list_send(1, 1, kind)
+            expect(inbox, "MISSION_COUNT", count=0, mission_type=kind)
+        gs.conn.mav.mission_count_send(1, 1, 2, 7)
+        expect(inbox, "MISSION_ACK", type=ml.MAV_MISSION_UNSUPPORTED, mission_type=7)
         # count 0 clears
         gs.conn.mav.mission_count_send(1, 1, 0, ml.MAV_MISSION_TYPE_MISSION)
         expect(inbox, "MISSION_ACK", type=ml.MAV_MISSION_ACCEPTED)

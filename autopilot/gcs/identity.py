@@ -40,9 +40,10 @@ VERSION_TYPES = {"dev": ml.FIRMWARE_VERSION_TYPE_DEV, "a": ml.FIRMWARE_VERSION_T
 def capabilities() -> int:
     bits = BASE_CAPABILITIES
     if all(m in HANDLERS for m in MISSION_MESSAGES):
-        # the mission protocol serves missions and geofences (mission/fence.py); QGC offers its GeoFence upload
-        # by the second bit; rally points are not served
-        bits |= ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        # the mission protocol serves missions, geofences (mission/fence.py) and rally points (mission/rally.py);
+        # QGC offers its GeoFence and Rally uploads by the last two bits
+        bits |= (ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT | ml.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                 | ml.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
     return bits
 
 

@@ -25,8 +25,8 @@ loiter is a circle, every "hold" here is a circle:
 * AUTO.LAND: descend on a shrinking circle (radius LAND_RADIUS_M) aimed below the ground; the C3
   transition meets the ground at about 0.25 m/s, far below 1 m/s; landing is detected by the
   commander as for any airframe, which then disarms.
-* AUTO.RTL: the circle's centre moves home at the current altitude (at least the RTL altitude),
-  then the landing above.
+* AUTO.RTL: the circle's centre moves home (or to the nearest rally point: mission/rally.py) at the current
+  altitude (at least the RTL altitude), then the landing above.
 """
 
 from __future__ import annotations
@@ -79,6 +79,10 @@ class CircleMotion:
         self._angle_flown = 0.0
         self._last_t = 0.0
         self._return_after = 0.0
+        # where a return circles down to (north, east) and its name: home, or the nearest rally point (set by
+        # mission/rally.py)
+        self.rtl_destination: Callable[[VehicleState], tuple[tuple[float, float], str]] = \
+            lambda _state: ((0.0, 0.0), "home")
 
     @property
     def direction(self) -> float:
@@ -114,12 +118,13 @@ class CircleMotion:
         self._settle_if_climbing(t)
         here = self._current_centre(state)
         z = self.commander.return_altitude(here[2], self.rtl_min_altitude)
-        self._start((0.0, 0.0, z), self.default_radius, True, "return")
+        (n, e), name = self.rtl_destination(state)
+        self._start((n, e, z), self.default_radius, True, "return")
         # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that (and after
         # the settle, where the circle waits for it)
-        self._return_after = self._starts_at(t) + max(3.0, 2.2 * math.dist(here, (0.0, 0.0, z)) / 0.3)
+        self._return_after = self._starts_at(t) + max(3.0, 2.2 * math.dist(here, (n, e, z)) / 0.3)
         self.commander.activity = self
-        self.notify(6, f"returning home on a circle at {-z:.1f} m")
+        self.notify(6, f"returning {'home' if name == 'home' else 'to ' + name} on a circle at {-z:.1f} m")
         return ACCEPTED, ""
 
     # --- DO_ORBIT ------------------------------------------------------------------------------

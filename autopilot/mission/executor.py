@@ -38,7 +38,7 @@ from autopilot.mission.plan import (
     Takeoff,
     Waypoint,
 )
-from autopilot.mission.rtl import ReturnToLaunch
+from autopilot.mission.rtl import Destination, ReturnToLaunch, home_destination
 from autopilot.mission.store import MissionStore
 from autopilot.modes import FlightMode
 from autopilot.types import Vec3, VehicleState
@@ -76,6 +76,8 @@ class MissionExecutor:
         # why a point is not to be flown to ("" if it is): the geofence's (mission/fence.py), as PX4 checks a
         # mission against it before flying it
         self.position_refusal: Callable[[Vec3], str] = lambda _pos: ""
+        # where a mission's RETURN_TO_LAUNCH lands: home, or the nearest rally point (mission/rally.py)
+        self.rtl_destination: Callable[[VehicleState], Destination] = home_destination
 
     @property
     def active(self) -> bool:
@@ -253,7 +255,7 @@ class MissionExecutor:
             else:
                 self._begin_landing(state)
         elif isinstance(step, ReturnHome):
-            self._rtl = ReturnToLaunch(self.commander, self.rtl_min_altitude, self.notify)
+            self._rtl = ReturnToLaunch(self.commander, self.rtl_min_altitude, self.notify, self.rtl_destination(state))
             self._rtl.start(state)
         elif isinstance(step, OrbitStep):
             centre = step.centre if step.centre is not None else (ref[0], ref[1])

@@ -1,6 +1,6 @@
 """Mission-protocol messages into the ground-station handler table (autopilot/gcs/handlers.py), each to the
-protocol of its mission_type: the mission's, or the geofence's (mission/fence.py); rally points go to the
-mission's, which refuses them."""
+protocol of its mission_type: the mission's, the geofence's (mission/fence.py) or the rally points'
+(mission/rally.py)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,12 @@ if TYPE_CHECKING:
 
 
 def protocol_for(ap: Autopilot, msg: Any) -> MissionProtocol:
-    return ap.fence.protocol if int(msg.mission_type) == ml.MAV_MISSION_TYPE_FENCE else ap.mission.protocol
+    kind = int(msg.mission_type)
+    if kind == ml.MAV_MISSION_TYPE_FENCE:
+        return ap.fence.protocol
+    if kind == ml.MAV_MISSION_TYPE_RALLY:
+        return ap.rally.protocol
+    return ap.mission.protocol
 
 
 @handles("MISSION_COUNT")
@@ -24,14 +29,15 @@ def mission_count(ap: Autopilot, msg: Any) -> None:
     if not for_us(ap, msg):
         return
     protocol = protocol_for(ap, msg)
-    other = ap.mission.protocol if protocol is ap.fence.protocol else ap.fence.protocol
-    if other.upload is not None and int(msg.mission_type) in (ml.MAV_MISSION_TYPE_MISSION, ml.MAV_MISSION_TYPE_FENCE):
-        # one transfer at a time, as PX4: an upload of the other type is under way
-        ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"{protocol.label} upload refused: a {other.label} upload is "
-                          "under way")
-        ap.gcs.send(ml.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(),
-                                                   ml.MAV_MISSION_DENIED, int(msg.mission_type)))
-        return
+    if int(msg.mission_type) in (ml.MAV_MISSION_TYPE_MISSION, ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_RALLY):
+        for other in (ap.mission.protocol, ap.fence.protocol, ap.rally.protocol):
+            if other is not protocol and other.upload is not None:
+                # one transfer at a time, as PX4: an upload of another type is under way
+                ap.gcs.statustext(ml.MAV_SEVERITY_WARNING, f"{protocol.label} upload refused: a {other.label} "
+                                  "upload is under way")
+                ap.gcs.send(ml.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(),
+                                                           ml.MAV_MISSION_DENIED, int(msg.mission_type)))
+                return
     protocol.on_count(msg, ap.t)
 
 
@@ -75,9 +81,12 @@ def mission_request(ap: Autopilot, msg: Any) -> None:
 @handles("MISSION_CLEAR_ALL")
 def mission_clear_all(ap: Autopilot, msg: Any) -> None:
     if for_us(ap, msg):
-        if int(msg.mission_type) in (ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_ALL):
-            ap.fence.protocol.on_clear_all(msg, ack=int(msg.mission_type) == ml.MAV_MISSION_TYPE_FENCE)
-        if int(msg.mission_type) != ml.MAV_MISSION_TYPE_FENCE:
+        kind = int(msg.mission_type)
+        if kind in (ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_ALL):
+            ap.fence.protocol.on_clear_all(msg, ack=kind == ml.MAV_MISSION_TYPE_FENCE)
+        if kind in (ml.MAV_MISSION_TYPE_RALLY, ml.MAV_MISSION_TYPE_ALL):
+            ap.rally.protocol.on_clear_all(msg, ack=kind == ml.MAV_MISSION_TYPE_RALLY)
+        if kind not in (ml.MAV_MISSION_TYPE_FENCE, ml.MAV_MISSION_TYPE_RALLY):
             ap.mission.protocol.on_clear_all(msg)
 
 

@@ -1,4 +1,5 @@
-"""The MAVLink mission microservice, vehicle side, for one mission_type (MISSION; FENCE: mission/fence.py).
+"""The MAVLink mission microservice, vehicle side, for one mission_type (MISSION; FENCE: mission/fence.py; RALLY:
+mission/rally.py).
 
 Upload (the vehicle requests): MISSION_COUNT -> MISSION_REQUEST_INT(i) -> MISSION_ITEM_INT
 ... -> MISSION_ACK. An item with the wrong seq is dropped and the expected one re-requested
@@ -17,8 +18,8 @@ MISSION_REQUEST_INT / MISSION_REQUEST is answered from the stored mission. The g
 station drives retries there, so the vehicle keeps no download state. ``home_item`` may give the station
 asking an item 0 of an empty mission (ArduPilot's home: mission/service.py).
 
-An instance serves one mission_type (mission/handlers.py routes by it); rally points are not supported:
-downloads report 0 items, uploads get UNSUPPORTED. ``validate_all`` checks a whole upload once its last item
+An instance serves one mission_type (mission/handlers.py routes by it); a message of another type gets that
+type's empty answer (0 items, an upload UNSUPPORTED). ``validate_all`` checks a whole upload once its last item
 arrived (a fence's polygons), before it replaces the stored one.
 """
 
@@ -105,7 +106,8 @@ class MissionProtocol:
         peer = peer_of(msg)
         mtype = int(msg.mission_type)
         if mtype != self.mission_type:
-            self.notify(ml.MAV_SEVERITY_WARNING, f"mission type {mtype} unsupported (missions and geofences only)")
+            self.notify(ml.MAV_SEVERITY_WARNING,
+                        f"mission type {mtype} unsupported (missions, geofences and rally points only)")
             self._ack(peer, ml.MAV_MISSION_UNSUPPORTED, mtype)
             return
         if self.upload is not None and self.upload.peer != peer:
@@ -234,4 +236,4 @@ class MissionProtocol:
             self.store.clear()
             self.on_new_mission()
         if ack:
-            self._ack(peer, ml.MAV_MISSION_ACCEPTED, mtype)  # rally points are empty: cleared
+            self._ack(peer, ml.MAV_MISSION_ACCEPTED, mtype)

@@ -9,6 +9,7 @@ Importing this module registers the mission message handlers, commands and strea
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from autopilot.commander import ACCEPTED, DENIED
@@ -18,7 +19,7 @@ from autopilot.mission.executor import MissionExecutor
 from autopilot.mission.items import WireItem
 from autopilot.mission.plan import PlanLimits, Step, parse_upload_item
 from autopilot.mission.protocol import MissionProtocol
-from autopilot.mission.rtl import ReturnToLaunch
+from autopilot.mission.rtl import Destination, ReturnToLaunch, home_destination
 from autopilot.mission.store import MissionStore
 from autopilot.modes import FlightMode
 from autopilot.types import VehicleState
@@ -53,6 +54,8 @@ class MissionService:
         commander.mode_entries[FlightMode.ORBIT] = self.circle_mode.enter
         self._sent: tuple[int, ...] | None = None
         self.force_current = False
+        # where a return lands: home, or the nearest rally point once mission/rally.py is wired in
+        self.rtl_destination: Callable[[VehicleState], Destination] = home_destination
 
     def ardupilot_home_item(self, msg: Any) -> WireItem | None:
         """ArduPilot's missions begin with home, item 0, never flown, and so are never empty: DroneKit's
@@ -79,7 +82,7 @@ class MissionService:
         commander = self.ap.commander
         if not commander.status.flying:
             return DENIED, "RTL refused: not flying"
-        rtl = ReturnToLaunch(commander, self.rtl_min_altitude_m, self.ap.gcs.statustext)
+        rtl = ReturnToLaunch(commander, self.rtl_min_altitude_m, self.ap.gcs.statustext, self.rtl_destination(state))
         rtl.start(state)
         commander.activity = rtl
         return ACCEPTED, ""
