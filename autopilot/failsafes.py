@@ -152,6 +152,13 @@ class Persistence:
         self.since = None
 
 
+def returning_to(activity: object) -> str:
+    """What a return is doing, for its announcements: "returning home", or to the rally point it chose (the
+    ``return_name`` of mission/rtl.py's ReturnToLaunch or of the circle motion's return; mission/rally.py)."""
+    name = getattr(activity, "return_name", "home")
+    return "returning home" if name == "home" else f"returning to {name}"
+
+
 def body_z_ned(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
     """The body z axis (down through the rotors' thrust) in NED, of a body->NED quaternion."""
     w, x, y, z = q
@@ -350,6 +357,6 @@ class Failsafes:
             if mode == FlightMode.AUTO_RTL:
                 return "return continues"
             if c.set_mode(FlightMode.AUTO_RTL, t)[0] == 0:
-                return "returning home"
+                return returning_to(c.activity)  # home, or a rally point (mission/rally.py)
         c.set_mode(FlightMode.AUTO_LAND, t)
         return "landing"

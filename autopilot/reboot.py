@@ -60,7 +60,7 @@ def preflight_reboot_shutdown(ap: Autopilot, p: Params) -> tuple[int, str]:
     if ap.commander.status.armed:
         return DENIED, "reboot refused: disarm first"
     ap.reboot_requested = True
-    ap.gcs.statustext(ml.MAV_SEVERITY_NOTICE, "rebooting: parameters, mission and fences kept")
+    ap.gcs.statustext(ml.MAV_SEVERITY_NOTICE, "rebooting: parameters and mission items kept")
     return ACCEPTED, ""
 
 

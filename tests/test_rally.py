@@ -73,7 +73,8 @@ def test_rally_upload_checks_download_nearest_and_clear():
                                "not a rally point"),
                               (rally_point(1, 1, frame=ml.MAV_FRAME_LOCAL_NED), ml.MAV_MISSION_UNSUPPORTED_FRAME,
                                "global"),
-                              (rally_point(20_000.0, 0.0), ml.MAV_MISSION_INVALID_PARAM5_X, "km from home")):
+                              (rally_point(20_000.0, 0.0), ml.MAV_MISSION_INVALID_PARAM5_X, "km from home"),
+                              (rally_point(1, 1)._replace(z=NAN), ml.MAV_MISSION_INVALID_PARAM7, "no altitude")):
         result, texts = upload(b, [bad])
         assert result == code and any(reason in t for t in texts), (reason, texts)
         assert len(b.ap.rally.store) == 2
@@ -88,10 +89,42 @@ def test_rally_upload_checks_download_nearest_and_clear():
     assert len(of(b.tick(), "MISSION_ACK")) == 1 and len(b.ap.rally.store) == 0
 
 
+def test_a_stalled_rally_upload_is_asked_again_then_cancelled_and_frees_the_other_types():
+    """A lost item is asked for again, a silent station's upload cancelled after its retries (vehicle time): the
+    one-transfer-at-a-time rule blocked every mission and geofence upload for as long as it lasted."""
+    b = Bench()
+    b.tick(10)
+    b.send(ml.MAVLink_mission_count_message(1, 1, 2, RALLY))
+    msgs = b.tick(400)  # 1.6 s, and no item sent
+    requests = [m for m in of(msgs, "MISSION_REQUEST_INT") if m.mission_type == RALLY]
+    assert len(requests) >= 3 and {r.seq for r in requests} == {0}
+    acks = [m for m in of(msgs, "MISSION_ACK") if m.mission_type == RALLY]
+    assert [a.type for a in acks] == [ml.MAV_MISSION_OPERATION_CANCELLED]
+    b.send(ml.MAVLink_mission_count_message(1, 1, 0, ml.MAV_MISSION_TYPE_MISSION))
+    (ack,) = of(b.tick(), "MISSION_ACK")
+    assert ack.type == ml.MAV_MISSION_ACCEPTED  # not DENIED "a rally points upload is under way"
+
+
+def test_a_return_passes_over_rally_points_the_geofence_guards_against():
+    """ArduPilot's AP_Rally drops points outside the fence: a return there would breach it (with GF_ACTION 4 the
+    motors would stop in the air)."""
+    b = Bench()
+    b.tick(10)
+    assert upload(b, [rally_point(5.0, 0.0), rally_point(2.5, 1.0)])[0] == ml.MAV_MISSION_ACCEPTED
+    state = b.ap.state._replace(pos_ned=(4.0, 0.0, -2.0))
+    assert b.ap.rally.destination(state)[1] == "rally point 1"
+    b.ap.fence.max_hor_dist_m = 3.0  # GF_MAX_HOR_DIST: rally point 1 is 5 m from home
+    assert b.ap.fence.guards()
+    assert b.ap.rally.destination(state)[1] == "rally point 2"  # the nearest one inside
+    b.ap.fence.max_hor_dist_m = 1.5
+    assert b.ap.rally.destination(state) == ((0.0, 0.0), "home")
+
+
 @pytest.mark.parametrize("airframe", HOVER_AIRFRAMES)
 def test_rtl_lands_at_the_nearest_rally_point(airframe):
     """Flown to (3, 1): rally point 1 at (4, 2) is nearer than home and rally point 2; RTL climbs, goes there,
-    lands on it and disarms. HOME_POSITION stays home."""
+    lands on it and disarms. HOME_POSITION stays home. Then a mission's RETURN_TO_LAUNCH item, from near rally
+    point 2, lands there."""
     with SilSession(speed="max", seed=71, airframe=airframe, estimator="ground_truth") as (sil, gs):
         gs.wait_heartbeat()
         gs.wait_until(lambda: "LOCAL_POSITION_NED" in gs.latest, 10.0, "telemetry")
@@ -110,6 +143,17 @@ def test_rtl_lands_at_the_nearest_rally_point(airframe):
         assert math.hypot(x - 4.0, y - 2.0) < 0.4, (x, y)
         home = gs.latest["HOME_POSITION"]
         assert (home.x, home.y) == pytest.approx((0.0, 0.0), abs=1e-3)
+        # a mission's RETURN_TO_LAUNCH item from near rally point 2: it lands there
+        takeoff = PlanItem(ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, ml.MAV_CMD_NAV_TAKEOFF, (0.0, 0.0, 0.0, NAN), 0, 0,
+                           2.5)
+        waypoint = PlanItem(ml.MAV_FRAME_LOCAL_NED, ml.MAV_CMD_NAV_WAYPOINT, (0.0, 0.0, 0.0, NAN), -11.0, 1.0, -2.5)
+        rtl = PlanItem(ml.MAV_FRAME_MISSION, ml.MAV_CMD_NAV_RETURN_TO_LAUNCH, (0.0, 0.0, 0.0, 0.0), 0, 0, 0)
+        mission_client.upload(gs, [takeoff, waypoint, rtl])
+        gs.statustexts.clear()
+        mission_client.fly(gs, 120.0, progress=lambda s: None)
+        assert any("returning to rally point 2" in s for s in gs.statustexts), gs.statustexts
+        x, y, _ = gs.position()
+        assert math.hypot(x + 15.0, y) < 0.4, (x, y)
         assert sil.alive()
 
 

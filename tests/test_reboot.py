@@ -1,7 +1,8 @@
 """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (autopilot/reboot.py): QGC's "Reboot Vehicle", MAVProxy's `reboot`, MAVSDK's
 action.reboot() were answered UNSUPPORTED, and a terminated flight could only be cleared by a new tri-sil.
 In process: the command's answers and what a reboot keeps; in SIL (real processes and UDP, every airframe): the
-reboot between two periods, with the parameters, mission and fences kept and everything else started again."""
+reboot between two periods, with the parameters, mission, geofence and rally points kept and the rest started
+again."""
 
 from __future__ import annotations
 

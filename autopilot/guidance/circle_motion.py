@@ -37,6 +37,7 @@ from functools import lru_cache
 
 from airframes import Airframe
 from autopilot.commander import ACCEPTED, DENIED, Commander
+from autopilot.failsafes import returning_to
 from autopilot.guidance.goals import PositionGoal
 from autopilot.modes import FlightMode
 from autopilot.types import CircleGoal, Vec3, VehicleState
@@ -83,6 +84,7 @@ class CircleMotion:
         # mission/rally.py)
         self.rtl_destination: Callable[[VehicleState], tuple[tuple[float, float], str]] = \
             lambda _state: ((0.0, 0.0), "home")
+        self.return_name = "home"  # where the last return went (a failsafe's announcement)
 
     @property
     def direction(self) -> float:
@@ -119,12 +121,13 @@ class CircleMotion:
         here = self._current_centre(state)
         z = self.commander.return_altitude(here[2], self.rtl_min_altitude)
         (n, e), name = self.rtl_destination(state)
+        self.return_name = name
         self._start((n, e, z), self.default_radius, True, "return")
         # the controller moves the centre C3 at a mean 0.3 m/s, 3 s at least: arrive after that (and after
         # the settle, where the circle waits for it)
         self._return_after = self._starts_at(t) + max(3.0, 2.2 * math.dist(here, (n, e, z)) / 0.3)
         self.commander.activity = self
-        self.notify(6, f"returning {'home' if name == 'home' else 'to ' + name} on a circle at {-z:.1f} m")
+        self.notify(6, f"{returning_to(self)} on a circle at {-z:.1f} m")
         return ACCEPTED, ""
 
     # --- DO_ORBIT ------------------------------------------------------------------------------

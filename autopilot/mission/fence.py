@@ -36,7 +36,7 @@ and above), as PX4's navigator does, and a mission whose points (waypoints, loit
 the fence is refused at its start (PX4 checks its feasibility before flight; here not at upload). Not checked:
 offboard or GUIDED targets (the breach catches those).
 MAV_CMD_DO_FENCE_ENABLE (param1 0 / 1) turns the checks off and on (enabled while outside in flight, the next
-check breaches). Rally points (mission_type RALLY) are not supported.
+check breaches). Rally points (mission_type RALLY): mission/rally.py; a return passes over those outside.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
 from autopilot.commander import ACCEPTED, DENIED
+from autopilot.failsafes import returning_to
 from autopilot.gcs.commands import Params, command, terminate
 from autopilot.gcs.tick_hooks import tick_hook
 from autopilot.geo import global_to_local
@@ -343,7 +344,7 @@ def _act(ap: Autopilot, action: int, why: str) -> str:
     if mode == FlightMode.AUTO_RTL and action in (GF_RTL, GF_HOLD):
         return "return continues"
     if action == GF_RTL and c.set_mode(FlightMode.AUTO_RTL, ap.t)[0] == ACCEPTED:
-        return "returning home"
+        return returning_to(c.activity)
     if action == GF_LAND and c.set_mode(FlightMode.AUTO_LAND, ap.t)[0] == ACCEPTED:
         return "landing"
     if mode in (FlightMode.AUTO_LOITER, FlightMode.ORBIT) and c.activity is None:

@@ -54,7 +54,8 @@ def mission_item(ap: Autopilot, msg: Any) -> None:
 
 
 def _item(ap: Autopilot, msg: Any) -> None:
-    if int(msg.current) == GUIDED_WAYPOINT:  # ArduPilot's "fly there", not part of an upload
+    if int(msg.current) == GUIDED_WAYPOINT and int(msg.mission_type) == ml.MAV_MISSION_TYPE_MISSION:
+        # ArduPilot's "fly there", not part of an upload (a mission item's meaning only)
         guided_waypoint(ap, msg)
     else:
         protocol_for(ap, msg).on_item(msg, ap.t)

@@ -11,8 +11,9 @@ circle about the point and lands there. HOME_POSITION stays home: a rally point 
 Items: MAV_CMD_NAV_RALLY_POINT (5100) in a global frame (GLOBAL, GLOBAL_RELATIVE_ALT, and their _INT twins),
 latitude and longitude within MAX_RANGE_M of home, at most MAX_RALLY_POINTS. The point's altitude is kept for the
 download and not flown (the ground is the ground plane here; the return altitude is RTL's own), as PX4 flies its
-safe points. Each item is checked on arrival, with the reason for a refusal; the previous points stay. The
-protocol is the mission's (mission/protocol.py), one transfer of any type at a time; MISSION_CLEAR_ALL with
+safe points. A point outside the geofence, as the fence is when the return starts, is passed over. Each item is
+checked on arrival, with the reason for a refusal; the previous points stay. The protocol is the mission's
+(mission/protocol.py), one transfer of any type at a time; MISSION_CLEAR_ALL with
 RALLY or ALL clears them.
 """
 
@@ -22,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from autopilot.gcs.tick_hooks import tick_hook
 from autopilot.geo import global_to_local
 from autopilot.mission.items import GLOBAL_FRAMES, WireItem
 from autopilot.mission.plan import ItemRejected, command_name
@@ -65,6 +67,8 @@ def parse_rally_item(item: WireItem, home: tuple[float, float, float]) -> tuple[
     if not (math.isfinite(item.x) and math.isfinite(item.y) and -90.0 <= item.x <= 90.0
             and -180.0 <= item.y <= 180.0):
         raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: no latitude / longitude")
+    if not math.isfinite(item.z):
+        raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM7, f"{where}: no altitude")
     n, e, _ = global_to_local(home, item.x, item.y, home[2])
     if math.hypot(n, e) > MAX_RANGE_M:
         raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: {math.hypot(n, e) / 1000:.0f} km from home")
@@ -87,12 +91,24 @@ class RallyPoints:
             ap.circles.rtl_destination = self.destination
 
     def destination(self, state: VehicleState) -> Destination:
-        """The nearest of home and the rally points to the vehicle, and its name for the announcement."""
-        n, e, _ = state.pos_ned
+        """The nearest of home and the rally points to the vehicle, and its name for the announcement. A point the
+        geofence guards against as it is now is passed over (ArduPilot's AP_Rally drops those too): a return there
+        would breach it, and GF_ACTION 4 would stop the motors in the air."""
+        n, e, d = state.pos_ned
+        fence = self.ap.fence
+        guarded = fence.guards()
         best, name = (0.0, 0.0), "home"
         best_d = math.hypot(n, e)
         for i, (pn, pe) in enumerate(self.store.steps):
-            d = math.hypot(n - pn, e - pe)
-            if d < best_d:
-                best, name, best_d = (pn, pe), f"rally point {i + 1}", d
+            dist = math.hypot(n - pn, e - pe)
+            if dist < best_d and not (guarded and fence.violation((pn, pe, d))):
+                best, name, best_d = (pn, pe), f"rally point {i + 1}", dist
         return best, name
+
+
+@tick_hook
+def rally_transfer_tick(ap: Autopilot) -> None:
+    """An upload's re-requests and time-out (mission/protocol.py): a lost item is asked again, a silent station's
+    upload cancelled, and the one-transfer-at-a-time rule frees the other types again."""
+    if ap.rally.protocol.upload is not None:
+        ap.rally.protocol.tick(ap.t)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from autopilot.commander import Commander
+from autopilot.failsafes import returning_to
 from autopilot.mission.legs import fly_to, horizontal_distance
 from autopilot.types import VehicleState
 
@@ -38,7 +39,7 @@ class ReturnToLaunch:
         self.notify = notify
         self.phase = "climb"
         self.z = -min_altitude_m
-        self.point, self.name = destination
+        self.point, self.return_name = destination
 
     @property
     def landing(self) -> bool:
@@ -53,7 +54,7 @@ class ReturnToLaunch:
         x, y, _ = self.nav.pos_ref.pos
         self.phase = "climb"
         fly_to(self.nav, (x, y, self.z))
-        self.notify(6, f"returning {'home' if self.name == 'home' else 'to ' + self.name} at {-self.z:.1f} m")
+        self.notify(6, f"{returning_to(self)} at {-self.z:.1f} m")
 
     def update(self, t: float, state: VehicleState) -> None:
         n, e = self.point
