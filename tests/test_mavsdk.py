@@ -19,6 +19,7 @@ import mavsdk  # a dev dependency: CI must fail, not skip, when it is missing
 import pytest
 from airframe_sets import HOVER_AIRFRAMES
 from mavsdk.plugins import geofence as gf
+from mavsdk.plugins import mission_raw
 from mavsdk.plugins.action import Action, ActionError
 from mavsdk.plugins.log_files import LogFiles, LogFilesError
 from mavsdk.plugins.manual_control import ManualControl, ManualControlError
@@ -234,9 +235,10 @@ def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches
     circle exclusion uploaded, downloaded back; goto_location 8 m north refused; offboard north through it holds
     at the fence (PX4's default GF_ACTION, hold); clear_geofence takes the geofence out of SYS_STATUS and the
     goto is flown. Then log_files' empty list, action.terminate, and action.reboot, after which arming is refused
-    for the vehicle lying on its side, no longer for the termination."""
-    with mavsdk_flight(airframe, 24, Telemetry, Action, gf.Geofence, LogFiles, Offboard) as (sil, gs, plugins):
-        tel, action, fence, logs, offboard = plugins
+    for the vehicle lying on its side, no longer for the termination. Rally points by mission_raw, up and down."""
+    with mavsdk_flight(airframe, 24, Telemetry, Action, gf.Geofence, LogFiles, Offboard, mission_raw.MissionRaw) \
+            as (sil, gs, plugins):
+        tel, action, fence, logs, offboard, raw = plugins
         gs.wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
                       and tel.health().is_armable, 20.0, "MAVSDK health")
 
@@ -253,6 +255,13 @@ def test_mavsdk_geofence_upload_download_breach_and_clear(airframe):  # breaches
         geofence_bit = ml.MAV_SYS_STATUS_GEOFENCE
         gs.wait_until(lambda: gs.latest["SYS_STATUS"].onboard_control_sensors_present & geofence_bit, 3.0,
                       "the geofence in SYS_STATUS")
+        # rally points by mission_raw (they were refused): uploaded and downloaded back (tests/test_rally.py flies them)
+        p1, p2 = point(2.0, 2.0), point(-2.5, 2.0)
+        rally = [mission_raw.MissionItem(i, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, ml.MAV_CMD_NAV_RALLY_POINT, 0, 1,
+                                         0, 0, 0, 0, round(p.latitude_deg * 1e7), round(p.longitude_deg * 1e7), 5.0,
+                                         ml.MAV_MISSION_TYPE_RALLY) for i, p in enumerate((p1, p2))]
+        raw.upload_rally_points(rally)
+        assert [(r.command, r.x, r.y) for r in raw.download_rallypoints()] == [(r.command, r.x, r.y) for r in rally]
 
         action.arm()
         action.takeoff()
