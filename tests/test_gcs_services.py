@@ -401,6 +401,13 @@ def test_rc_channels_report_the_sticks_flown_from_either_input():
     assert [rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw] == [1000, 1250, 1750, 1600]
     rc = of(b.tick(250), "RC_CHANNELS")[-1]  # 1 s: past COM_RC_LOSS_T (0.5 s) on both clocks
     assert rc.chancount == 0 and rc.chan1_raw == 65535
+    # an override of channels 5-8 alone (DroneKit's vehicle.channels.overrides = {'5': 1800}): reported, 1-4 at
+    # their centre; it was not reported at all (no stick fresh). Gone after RC_OVERRIDE_TIME (3 s).
+    b.send(ml.MAVLink_rc_channels_override_message(1, 1, *[65535] * 4, 1800, 65535, 65535, 65535))
+    rc = of(b.tick(63), "RC_CHANNELS")[-1]
+    assert rc.chancount == 8 and [rc.chan1_raw, rc.chan3_raw, rc.chan5_raw, rc.chan6_raw] == [1500, 1500, 1800, 65535]
+    rc = of(b.tick(750), "RC_CHANNELS")[-1]
+    assert rc.chancount == 0 and rc.chan5_raw == 65535
 
 
 def test_a_stream_request_the_ardupilot_way_makes_the_station_an_ardupilot_one():

@@ -162,6 +162,8 @@ class ManualControl:
         self.heard_wall = -math.inf  # and the station's clock (Failsafes.wall_clock)
         self.pulses: list[int | None] = [None] * 4
         self.aux_pulses: list[int | None] = [None] * 4  # override channels 5-8: flown by nothing, reported back
+        self.aux_heard_t = -math.inf  # when an override last set one of them (an override of 5-8 alone keeps
+        self.aux_heard_wall = -math.inf  # no stick fresh, and was not reported at all)
         # the commander's mode request count just after ArduCopter's LOITER (5) was accepted from a station
         # speaking ArduPilot's modes (-1: none): while no other mode request or hold came since, it is a pilot's
         # LOITER, which takes sticks (PX4's Hold, BRAKE, a reposition, an orbit, a failsafe's hold do not)
@@ -182,9 +184,17 @@ class ManualControl:
         limit = self.loss_s[self.source]
         return t - self.heard_t <= limit or wall - self.heard_wall <= limit
 
+    def aux_fresh(self, t: float, wall: float) -> bool:
+        """An override set channels 5-8 within RC_OVERRIDE_TIME on either clock (ArduPilot drops it after)."""
+        if all(p is None for p in self.aux_pulses):
+            return False
+        limit = self.loss_s[RC_OVERRIDE]
+        return t - self.aux_heard_t <= limit or wall - self.aux_heard_wall <= limit
+
     def heard(self, ap: Autopilot, source: str, sticks: Sticks) -> None:
         if source == MANUAL_CONTROL:
             self.pulses = [None] * 4  # an override that comes back later starts from the centre
+            self.aux_pulses = [None] * 4  # (and its channels 5-8 with it: the joystick is the input now)
         self.sticks, self.source = sticks, source
         self.heard_t, self.heard_wall = ap.t, ap.commander.failsafes.wall_clock()
         self.lost_announced = False
@@ -227,7 +237,10 @@ def rc_channels_override(ap: Autopilot, msg: Any) -> None:
     if int(msg.target_system) != ap.sysid or int(msg.target_component) not in (0, ap.compid):
         return
     m = ap.manual
-    m.aux_pulses = aux_pulses(msg, m.aux_pulses)
+    aux = aux_pulses(msg, m.aux_pulses)
+    if any(int(getattr(msg, f"chan{i + 5}_raw")) != UINT16_MAX for i in range(4)):
+        m.aux_heard_t, m.aux_heard_wall = ap.t, ap.commander.failsafes.wall_clock()
+    m.aux_pulses = aux
     pulses, refused, taken = override_pulses(msg, m.pulses)
     if refused:
         m.refuse(ap, "RC override refused: " + "; ".join(refused))

@@ -7,7 +7,8 @@ There is no radio: the input is a station's RC_CHANNELS_OVERRIDE (channels 1-4 a
 pitch, throttle, yaw, ArduCopter's order; a channel given back is at its centre, there being no radio to
 return to) or MANUAL_CONTROL (its axes as those channels' pulses: 1500 µs centred, 500 µs full deflection;
 forward is a low channel 2, as ArduCopter reads its pitch). An override's channels 5-8 are reported too
-(chancount 8), though nothing flies them. While neither is fresh (never heard, or silent
+(chancount 8), though nothing flies them, also from an override of them alone (channels 1-4 then at their
+centre) until RC_OVERRIDE_TIME after it. While neither is fresh (never heard, or silent
 past its loss time: manual_control.py) there are no channels: chancount 0 and every channel UINT16_MAX,
 the spec's "unused". The RSSI is unknown (UINT8_MAX): a link of datagrams has no signal strength to measure.
 """
@@ -36,7 +37,10 @@ def channels_flown(ap: Autopilot) -> list[int]:
     """Channels 1-4 of the input the sticks come from now, and an override's channels 5-8 where it set any
     (UINT16_MAX where it set none); [] while there is no input."""
     m = ap.manual
-    if not m.fresh(ap.t, ap.commander.failsafes.wall_clock()):
+    wall = ap.commander.failsafes.wall_clock()
+    if not m.fresh(ap.t, wall):
+        if m.aux_fresh(ap.t, wall):  # an override of channels 5-8 alone: 1-4 at their centre (no radio)
+            return [PWM_MID] * 4 + [UINT16_MAX if p is None else p for p in m.aux_pulses]
         return []
     if m.source == RC_OVERRIDE:
         sticks = [PWM_MID if p is None else p for p in m.pulses]
