@@ -148,6 +148,17 @@ def test_dronekit_connects_arms_takes_off_goes_to_a_location_and_returns():
             gs.wait_until(lambda: not vehicle.armed, 40.0, "RTL's landing and disarm")
             assert math.hypot(*gs.position()[:2]) < 0.3
             assert vehicle.mode.name == "RTL"
+
+            # vehicle.reboot() (it was UNSUPPORTED): the autopilot starts again, DroneKit keeps reading ArduPilot's
+            # numbers (the station's style is kept) and is_armable comes back once the estimator has settled
+            gs.statustexts.clear()
+            vehicle.reboot()
+            gs.wait_until(lambda: any("autopilot rebooted" in s for s in gs.statustexts), 3.0, "the reboot")
+            gs.wait_until(lambda: not vehicle.is_armable, 3.0, "is_armable False while the estimator starts")
+            gs.wait_until(lambda: vehicle.is_armable, 30.0, "is_armable after the reboot")
+            # the start-up mode (Hold), by ArduCopter's name: DroneKit raised on PX4's numbers, and its mode would
+            # have stayed RTL
+            gs.wait_until(lambda: vehicle.mode.name == "LOITER", 3.0, "LOITER after the reboot")
         finally:
             vehicle.close()
         # the PX4-speaking station was never switched: PX4's numbers, ESTIMATOR_STATUS, no EKF_STATUS_REPORT
