@@ -180,11 +180,16 @@ FENCE_WPL = """QGC WPL 110
 2\t0\t0\t5001\t4\t0\t0\t0\t47.397769\t8.545634\t0\t1
 3\t0\t0\t5001\t4\t0\t0\t0\t47.397715\t8.545634\t0\t1
 """  # a 6 x 6 m inclusion square about home, as MAVProxy's `fence save` writes it
+RALLY_WPL = """QGC WPL 110
+0\t0\t3\t5100\t0\t0\t0\t0\t47.397760\t8.545600\t10\t0
+1\t0\t3\t5100\t0\t0\t0\t0\t47.397730\t8.545580\t10\t0
+"""  # two rally points inside it, as MAVProxy's `rally save` writes them
 
 
 def test_mavproxy_fence_load_list_disable_enable_clear(tmp_path):
     """MAVProxy's fence module (it got "mission type 1 unsupported"): `fence load` uploads a polygon over the
-    mission protocol, `fence list` downloads it, `fence disable` / `enable` (DO_FENCE_ENABLE) and `fence clear`.
+    mission protocol, `fence list` downloads it, `fence disable` / `enable` (DO_FENCE_ENABLE) and `fence clear`;
+    its rally module's `rally load` and `rally list` likewise.
     The protocol is the same on every airframe (tests/test_geofence.py flies the breaches on each): one here."""
     mp_port = free_udp_port()
     fence_file = tmp_path / "fence.txt"
@@ -211,6 +216,12 @@ def test_mavproxy_fence_load_list_disable_enable_clear(tmp_path):
                           "the geofence disabled")
             mp.sendline("fence enable")
             mp.expect("DO_FENCE_ENABLE: ACCEPTED")
+            rally_file = tmp_path / "rally.txt"
+            rally_file.write_text(RALLY_WPL)
+            mp.sendline(f"rally load {rally_file}")  # (rally points were refused; tests/test_rally.py flies them)
+            mp.expect("Got MISSION_ACK: TYPE_RALLY: ACCEPTED")
+            mp.sendline("rally list")
+            mp.expect("Requesting 2 rally items")
             mp.sendline("fence clear")
             mp.expect("Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
             gs.wait_until(lambda: not gs.latest["SYS_STATUS"].onboard_control_sensors_present & fence_bit, 3.0,
