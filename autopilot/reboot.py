@@ -19,8 +19,9 @@ ArduPilot's restarts after a reboot). Everything else starts
 again as at power-on, from a new Autopilot built as the first was: the estimator (it settles on GPS again
 before arming is allowed), controllers, navigator, commander (disarmed, its start-up mode), failsafes, the
 actuator-health monitor, and a flight termination, the reason PX4 asks for a reboot. The simulator is not
-rebooted: the vehicle stays where it stands and its clock goes on. Building the new autopilot takes 3-7 ms
-(this machine): in --realtime one or two periods, on the controls the simulator holds (disarmed: motors off).
+rebooted: the vehicle stays where it stands and its clock goes on. The reboot takes 10-20 ms (this machine:
+the new autopilot built in 3-7 ms, the old one's objects collected in ~10, main.py's refreeze): in --realtime a few
+periods, on the controls the simulator holds (disarmed: motors off).
 
 What the ground stations told the link is theirs, not the vehicle's, and is kept: the mode numbers each
 station speaks (autopilot/gcs/mode_style.py; DroneKit asks for its streams once, on connecting, and would
