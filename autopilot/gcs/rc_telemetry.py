@@ -38,15 +38,13 @@ def channels_flown(ap: Autopilot) -> list[int]:
     (UINT16_MAX where it set none); [] while there is no input."""
     m = ap.manual
     wall = ap.commander.failsafes.wall_clock()
+    aux = [] if all(p is None for p in m.aux_pulses) else [UINT16_MAX if p is None else p for p in m.aux_pulses]
     if not m.fresh(ap.t, wall):
         if m.aux_fresh(ap.t, wall):  # an override of channels 5-8 alone: 1-4 at their centre (no radio)
-            return [PWM_MID] * 4 + [UINT16_MAX if p is None else p for p in m.aux_pulses]
+            return [PWM_MID] * 4 + aux
         return []
     if m.source == RC_OVERRIDE:
-        sticks = [PWM_MID if p is None else p for p in m.pulses]
-        if all(p is None for p in m.aux_pulses):
-            return sticks
-        return sticks + [UINT16_MAX if p is None else p for p in m.aux_pulses]
+        return [PWM_MID if p is None else p for p in m.pulses] + aux
     s = m.sticks
     return [pulse(s.right), pulse(-s.forward), pulse(s.up), pulse(s.yaw)]
 

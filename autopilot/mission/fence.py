@@ -122,19 +122,27 @@ class Shape(NamedTuple):
         return inside
 
 
-def parse_fence_item(item: WireItem, home: tuple[float, float, float]) -> FencePoint:
-    """One uploaded fence item, checked on its own (ItemRejected with the MAV_MISSION_RESULT and why)."""
-    where = f"fence item {item.seq} ({command_name(item.command)})"
-    if item.command not in FENCE_COMMANDS:
-        raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED, f"{where}: not a fence item")
+def global_point_ne(item: WireItem, home: tuple[float, float, float], where: str,
+                    max_range_m: float = MAX_RANGE_M) -> tuple[float, float]:
+    """An item's latitude / longitude as (north, east) about home, refused (ItemRejected) in a frame that is not
+    global, without a latitude / longitude, or beyond max_range_m: what a fence item and a rally point share."""
     if item.frame not in GLOBAL_FRAMES:
         raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED_FRAME, f"{where}: frame {item.frame} (a global one, please)")
     if not (math.isfinite(item.x) and math.isfinite(item.y) and -90.0 <= item.x <= 90.0
             and -180.0 <= item.y <= 180.0):
         raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: no latitude / longitude")
     n, e, _ = global_to_local(home, item.x, item.y, home[2])
-    if math.hypot(n, e) > MAX_RANGE_M:
+    if math.hypot(n, e) > max_range_m:
         raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: {math.hypot(n, e) / 1000:.0f} km from home")
+    return n, e
+
+
+def parse_fence_item(item: WireItem, home: tuple[float, float, float]) -> FencePoint:
+    """One uploaded fence item, checked on its own (ItemRejected with the MAV_MISSION_RESULT and why)."""
+    where = f"fence item {item.seq} ({command_name(item.command)})"
+    if item.command not in FENCE_COMMANDS:
+        raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED, f"{where}: not a fence item")
+    n, e = global_point_ne(item, home, where)
     p1, p2 = item.params[0], item.params[1]
     group = 0
     if item.command in (POLY_IN, CIRCLE_IN):

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from autopilot.gcs.tick_hooks import tick_hook
-from autopilot.geo import global_to_local
-from autopilot.mission.items import GLOBAL_FRAMES, WireItem
+from autopilot.mission.fence import global_point_ne
+from autopilot.mission.items import WireItem
 from autopilot.mission.plan import ItemRejected, command_name
 from autopilot.mission.protocol import MissionProtocol
 from autopilot.mission.rtl import Destination
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from autopilot.app import Autopilot
 
 MAX_RALLY_POINTS = 20
-MAX_RANGE_M = 10_000.0  # from home, as a fence item's
+MAX_RANGE_M = 10_000.0  # from home
 
 
 @dataclass
@@ -62,17 +62,10 @@ def parse_rally_item(item: WireItem, home: tuple[float, float, float]) -> tuple[
     where = f"rally item {item.seq} ({command_name(item.command)})"
     if item.command != ml.MAV_CMD_NAV_RALLY_POINT:
         raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED, f"{where}: not a rally point")
-    if item.frame not in GLOBAL_FRAMES:
-        raise ItemRejected(ml.MAV_MISSION_UNSUPPORTED_FRAME, f"{where}: frame {item.frame} (a global one, please)")
-    if not (math.isfinite(item.x) and math.isfinite(item.y) and -90.0 <= item.x <= 90.0
-            and -180.0 <= item.y <= 180.0):
-        raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: no latitude / longitude")
+    point = global_point_ne(item, home, where, MAX_RANGE_M)  # (a fence item's checks: frame, lat / lon, range)
     if not math.isfinite(item.z):
         raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM7, f"{where}: no altitude")
-    n, e, _ = global_to_local(home, item.x, item.y, home[2])
-    if math.hypot(n, e) > MAX_RANGE_M:
-        raise ItemRejected(ml.MAV_MISSION_INVALID_PARAM5_X, f"{where}: {math.hypot(n, e) / 1000:.0f} km from home")
-    return (n, e)
+    return point
 
 
 class RallyPoints:
